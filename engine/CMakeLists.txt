@@ -1,0 +1,15 @@
+# engine: pure numerics. Links Eigen, CHOLMOD and OpenMP; no JSON, HTTP or SQLite.
+add_library(mps_engine STATIC
+  kernels/kernels.cpp
+  neighbors/neighbor_grid.cpp
+  scenario.cpp
+  simulation.cpp
+  pressure/pressure_solver.cpp
+)
+target_include_directories(mps_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(mps_engine PRIVATE ${CHOLMOD_INCLUDE_DIR})
+target_link_libraries(mps_engine PUBLIC OpenMP::OpenMP_CXX
+                      PRIVATE Eigen3::Eigen ${SUITESPARSE_LIBRARIES})
+# Eigen's AVX-512 code trips a false -Wmaybe-uninitialized in GCC 12.
+set_source_files_properties(pressure/pressure_solver.cpp PROPERTIES
+  COMPILE_OPTIONS "-Wno-maybe-uninitialized")

@@ -1,0 +1,38 @@
+// engine/kernels/kernels.hpp: the six MPS weight functions KF1-KF6 as data (engine layer).
+//
+// Each kernel is w(r) with support re, w = 0 for r >= re; q = r / re. The family is the
+// one compared by Ataie-Ashtiani & Farhadi (2006, Fluid Dyn. Res. 38:241); method.md
+// section 5 gives the table, restated in kernels.cpp beside each formula.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace mps {
+
+struct Kernel {
+    const char* id;           // "KF1" ... "KF6"
+    const char* name;         // what the literature calls it
+    const char* source;       // where it comes from
+    double (*w)(double r, double re);     // weight, 0 for r >= re
+    double (*dwdr)(double r, double re);  // derivative dw/dr, 0 for r >= re
+    bool singular;            // w -> infinity as r -> 0 (the rational kernels)
+};
+
+// The registry: every kernel the engine knows, in id order.
+const std::vector<Kernel>& kernels();
+// The kernel with that id, or null.
+const Kernel* find_kernel(const std::string& id);
+// "KF1, KF2, ..." for error messages.
+std::string kernel_ids();
+
+// Lattice constants (method.md section 4) of a 2-D square lattice of spacing l0 for
+// kernel k at radius re (m): n0 = sum_{j != i} w(r_ij) and
+// lambda = sum w r^2 / sum w, both over the neighbours of one interior particle.
+struct LatticeSums {
+    double n0 = 0;
+    double lambda = 0;
+};
+LatticeSums lattice_sums(const Kernel& k, double re, double l0, int dimension = 2);
+
+}  // namespace mps

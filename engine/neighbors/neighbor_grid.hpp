@@ -1,0 +1,31 @@
+// engine/neighbors/neighbor_grid.hpp: a cell-grid neighbour search producing a CSR list
+// (engine layer). Cells have the search radius as their side, particles are sorted into
+// them by a counting sort, and each particle scans its 3 x 3 block of cells. Every pair
+// closer than the radius appears twice (i in j's list and j in i's), each list sorted by
+// index, so loops over neighbours need no atomics and give the same sums every run.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+namespace mps {
+
+class NeighborGrid {
+public:
+    // Lists, for every particle with include[i] != 0, the included particles j != i with
+    // |r_j - r_i| < radius. Excluded particles get empty lists. threads > 0.
+    void build(const std::vector<double>& x, const std::vector<double>& z,
+               const std::vector<std::uint8_t>& include, double radius, int threads);
+
+    // Neighbours of i: index[begin(i)] ... index[end(i) - 1].
+    int begin(int i) const { return offset_[i]; }
+    int end(int i) const { return offset_[i + 1]; }
+    const std::vector<int>& index() const { return index_; }
+    long pair_count() const { return static_cast<long>(index_.size()); }
+
+private:
+    std::vector<int> offset_, index_;
+    std::vector<int> cell_start_, cell_of_, sorted_;
+};
+
+}  // namespace mps

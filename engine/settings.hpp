@@ -1,0 +1,119 @@
+// engine/settings.hpp: every parameter of a simulation, as plain structs with their
+// defaults in this one place (engine layer: no JSON, HTTP or SQLite).
+//
+// Units are SI throughout. The JSON key of each field is given in its comment; the
+// parameter parser in jobs/ maps these keys one to one and docs/parameters.md documents
+// them. validate() in simulation.hpp checks ranges and returns every bad field.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace mps {
+
+enum class Scenario { DamBreak, Hydrostatic };
+enum class PhaseSet { Water, WaterAir };
+// None is the study's inviscid case (no viscous term at all); Laminar keeps the molecular
+// viscosity only; the other three add an eddy viscosity nu_t to it (method.md section 6).
+enum class TurbulenceModel { None, Laminar, Constant, MixingLength, Smagorinsky };
+enum class SolverKind { ConjugateGradient, Cholmod };
+
+struct GeometrySettings {
+    double column_width = 0.146;   // geometry.column_width: water column width L (m)
+    double column_height = 0.292;  // geometry.column_height: water column height (m), 2L
+    double tank_length = 0.584;    // geometry.tank_length: inner tank length (m), 4L
+    double tank_height = 0.438;    // geometry.tank_height: height of the side walls (m)
+};
+
+struct FluidSettings {
+    double water_density = 1000.0;      // fluid.water_density (kg/m^3)
+    double water_viscosity = 1.0e-6;    // fluid.water_viscosity: kinematic (m^2/s)
+    double air_density = 1.2;           // fluid.air_density (kg/m^3)
+    double air_viscosity = 1.5e-5;      // fluid.air_viscosity: kinematic (m^2/s)
+    double gravity = 9.81;              // fluid.gravity: acceleration, pointing down (m/s^2)
+};
+
+struct TurbulenceSettings {
+    TurbulenceModel model = TurbulenceModel::Laminar;  // turbulence.model
+    double eddy_viscosity = 1.0e-4;   // turbulence.eddy_viscosity: for "constant" (m^2/s)
+    double kappa = 0.41;              // turbulence.kappa: von Karman constant
+    double smagorinsky_cs = 0.18;     // turbulence.smagorinsky_cs
+};
+
+struct SurfaceTensionSettings {
+    double sigma = 0.0;  // surface_tension.sigma: coefficient (N/m); 0 switches it off
+};
+
+// Radii are in units of the particle spacing l0.
+struct MpsSettings {
+    std::string kernel = "KF1";        // kernel: "KF1" ... "KF6" (kernels.hpp)
+    double radius_number_density = 3.1; // mps.radius_number_density: re for n_i (l0)
+    double radius_gradient = 2.1;       // mps.radius_gradient: re for the gradient (l0)
+    double radius_laplacian = 3.1;      // mps.radius_laplacian: re for the Laplacian (l0)
+    double surface_threshold = 0.97;    // mps.surface_threshold: beta, n* < beta n0 is surface
+    double relaxation = 0.2;            // mps.relaxation: factor on the PPE source term
+    double compressibility = 0.45e-9;   // mps.compressibility: (1/Pa) on the PPE diagonal
+    double collision_distance = 0.5;    // mps.collision_distance: (l0)
+    double restitution = 0.2;           // mps.restitution: collision coefficient
+    bool clamp_negative_pressure = true; // mps.clamp_negative_pressure
+};
+
+struct SolverSettings {
+    SolverKind kind = SolverKind::ConjugateGradient;  // solver.kind: "cg" | "cholmod"
+    double tolerance = 1.0e-7;  // solver.tolerance: relative residual |b - Ax| / |b|
+    int max_iterations = 2000;  // solver.max_iterations
+};
+
+struct TimeSettings {
+    double end = 1.0;                 // time.end: simulated seconds
+    std::optional<double> dt;         // time.dt: fixed step (s); absent: Courant-limited
+    double courant = 0.2;             // time.courant: C = u_max dt / l0
+    double viscous_number = 0.1;      // time.viscous_number: nu_max dt / l0^2 limit
+    std::optional<double> dt_max;     // time.dt_max: cap on the adaptive step (s)
+};
+
+struct StabilitySettings {
+    double max_escaped_fraction = 0.01;   // stability.max_escaped_fraction
+    double max_energy_growth = 0.10;      // stability.max_energy_growth: of initial energy
+    bool stop_when_unstable = true;       // stability.stop_when_unstable
+};
+
+struct OutputSettings {
+    double frame_interval = 0.02;     // output.frame_interval (s); 0: no frames
+    double stats_interval = 0.005;    // output.stats_interval (s)
+    std::vector<double> gauges = {0.08, 0.20, 0.32, 0.44};  // output.gauges: x (m)
+};
+
+struct Settings {
+    Scenario scenario = Scenario::DamBreak;  // scenario: "dam-break" | "hydrostatic"
+    double particle_spacing = 0.0073;        // particle_spacing: l0 (m)
+    PhaseSet phases = PhaseSet::Water;       // phases: "water" | "water-air"
+    int dimension = 2;                       // dimension: only 2 for now
+    int threads = 0;                         // threads: 0 uses every core
+    GeometrySettings geometry;
+    FluidSettings fluid;
+    TurbulenceSettings turbulence;
+    SurfaceTensionSettings surface_tension;
+    MpsSettings mps;
+    SolverSettings solver;
+    TimeSettings time;
+    StabilitySettings stability;
+    OutputSettings output;
+};
+
+// What one run may cost at most; a request beyond these is rejected as "too large".
+// The command line and the server each choose their own (the server's are configurable).
+struct Limits {
+    long max_particles = 500000;
+    double max_end_time = 60.0;   // simulated seconds
+    long max_frames = 5000;
+};
+
+// A parameter that failed validation: the JSON key and a sentence saying what is wrong.
+struct FieldError {
+    std::string field;
+    std::string message;
+};
+
+}  // namespace mps

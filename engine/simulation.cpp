@@ -1,0 +1,735 @@
+// engine/simulation.cpp: the semi-implicit MPS step (method.md sections 4, 7, 9, 10).
+//
+// One step, as in Koshizuka & Oka (1996) with the stabilisers of MPS-Basic:
+//   1. explicit prediction:  u* = u^n + dt [ lap((nu + nu_t) u) + g ],  r* = r^n + dt u*
+//   2. collisions closer than collision_distance * l0 (restitution e)
+//   3. number density n* at r*, free surface n* < beta n0 (Dirichlet p = 0)
+//   4. pressure Poisson equation, density-weighted (Khayyer & Gotoh 2013 form):
+//        sum_j a w_ij 2/(rho_i+rho_j) (p_i - p_j) + (kappa/dt^2) p_i
+//            = relax/dt^2 (n*_i - n0)/n0,          a = 2d / (lambda n0)
+//   5. correction with the repulsive gradient of Koshizuka, Nobe & Oka (1998):
+//        u^{n+1} = u* - dt (d/n0) sum_j 2/(rho_i+rho_j) (p_j - p_hat_i) r_ij/|r_ij|^2 w_ij
+//        r^{n+1} = r* + dt (u^{n+1} - u*)
+//   6. checks: non-finite state, failed solve, escaped water, energy growth.
+#include "simulation.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include "kernels/kernels.hpp"
+#include "neighbors/neighbor_grid.hpp"
+#include "pressure/pressure_solver.hpp"
+
+namespace mps {
+namespace {
+
+std::string fmt(const char* f, double a) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, f, a);
+    return buf;
+}
+std::string fmt2(const char* f, double a, double b) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, f, a, b);
+    return buf;
+}
+
+class StageTimer {
+public:
+    explicit StageTimer(double& slot) : slot_(slot), t0_(std::chrono::steady_clock::now()) {}
+    ~StageTimer() {
+        slot_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    }
+
+private:
+    double& slot_;
+    std::chrono::steady_clock::time_point t0_;
+};
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------
+// Validation: every bad field, with its JSON key.
+
+std::vector<FieldError> Simulation::validate(const Settings& s, const Limits& limits) {
+    std::vector<FieldError> e;
+    auto bad = [&](const std::string& field, const std::string& msg) { e.push_back({field, msg}); };
+    auto positive = [&](const char* field, double v) {
+        if (!(v > 0) || !std::isfinite(v)) bad(field, fmt("must be a positive number, got %g", v));
+    };
+    auto in_range = [&](const char* field, double v, double lo, double hi, bool lo_open = false) {
+        const bool ok = std::isfinite(v) && (lo_open ? v > lo : v >= lo) && v <= hi;
+        if (!ok) {
+            char buf[200];
+            std::snprintf(buf, sizeof buf, "must be in %s%g, %g], got %g", lo_open ? "(" : "[",
+                          lo, hi, v);
+            bad(field, buf);
+        }
+    };
+    const GeometrySettings& g = s.geometry;
+    positive("geometry.column_width", g.column_width);
+    positive("geometry.column_height", g.column_height);
+    positive("geometry.tank_length", g.tank_length);
+    positive("geometry.tank_height", g.tank_height);
+    if (s.scenario == Scenario::DamBreak && g.column_width > g.tank_length)
+        bad("geometry.column_width",
+            fmt2("the column (%g m) must fit in the tank (tank_length %g m)", g.column_width,
+                 g.tank_length));
+    if (g.column_height > g.tank_height)
+        bad("geometry.column_height",
+            fmt2("the column (%g m) must fit under the tank's top (tank_height %g m)",
+                 g.column_height, g.tank_height));
+    const double l0 = s.particle_spacing;
+    positive("particle_spacing", l0);
+    const double smallest = std::min(g.column_width, g.column_height);
+    if (l0 > 0 && smallest > 0 && l0 > smallest / 4)
+        bad("particle_spacing",
+            fmt2("must be at most a quarter of the column's smaller side (%g m), got %g m",
+                 smallest / 4, l0));
+    if (s.dimension != 2) bad("dimension", "only 2 (the vertical x-z plane) is implemented");
+    if (s.threads < 0 || s.threads > 256) bad("threads", "must be in [0, 256] (0: every core)");
+
+    if (!find_kernel(s.mps.kernel))
+        bad("kernel", "unknown kernel '" + s.mps.kernel + "'; one of " + kernel_ids());
+    in_range("mps.radius_number_density", s.mps.radius_number_density, 1.0, 4.0, true);
+    in_range("mps.radius_gradient", s.mps.radius_gradient, 1.0, 4.0, true);
+    in_range("mps.radius_laplacian", s.mps.radius_laplacian, 1.0, 4.0, true);
+    in_range("mps.surface_threshold", s.mps.surface_threshold, 0.0, 1.0, true);
+    in_range("mps.relaxation", s.mps.relaxation, 0.0, 1.0, true);
+    in_range("mps.compressibility", s.mps.compressibility, 0.0, 1e-3);
+    in_range("mps.collision_distance", s.mps.collision_distance, 0.0, 0.99);
+    in_range("mps.restitution", s.mps.restitution, 0.0, 1.0);
+
+    positive("fluid.water_density", s.fluid.water_density);
+    positive("fluid.air_density", s.fluid.air_density);
+    in_range("fluid.water_viscosity", s.fluid.water_viscosity, 0.0, 1.0);
+    in_range("fluid.air_viscosity", s.fluid.air_viscosity, 0.0, 1.0);
+    in_range("fluid.gravity", s.fluid.gravity, 0.0, 1000.0);
+    in_range("turbulence.eddy_viscosity", s.turbulence.eddy_viscosity, 0.0, 1.0);
+    in_range("turbulence.kappa", s.turbulence.kappa, 0.0, 1.0, true);
+    in_range("turbulence.smagorinsky_cs", s.turbulence.smagorinsky_cs, 0.0, 1.0, true);
+    in_range("surface_tension.sigma", s.surface_tension.sigma, 0.0, 10.0);
+
+    in_range("solver.tolerance", s.solver.tolerance, 0.0, 1e-2, true);
+    if (s.solver.max_iterations < 1 || s.solver.max_iterations > 1000000)
+        bad("solver.max_iterations", "must be in [1, 1000000]");
+
+    const TimeSettings& t = s.time;
+    if (!(t.end > 0) || !std::isfinite(t.end))
+        bad("time.end", fmt("must be a positive number of seconds, got %g", t.end));
+    else if (t.end > limits.max_end_time)
+        bad("time.end", fmt2("run too long: %g s is beyond the limit of %g s", t.end,
+                             limits.max_end_time));
+    if (t.dt) in_range("time.dt", *t.dt, 0.0, 0.1, true);
+    if (t.dt_max) in_range("time.dt_max", *t.dt_max, 0.0, 0.1, true);
+    in_range("time.courant", t.courant, 0.0, 1.0, true);
+    in_range("time.viscous_number", t.viscous_number, 0.0, 0.5, true);
+    in_range("stability.max_escaped_fraction", s.stability.max_escaped_fraction, 0.0, 1.0, true);
+    in_range("stability.max_energy_growth", s.stability.max_energy_growth, 0.0, 100.0, true);
+
+    const OutputSettings& o = s.output;
+    in_range("output.frame_interval", o.frame_interval, 0.0, 1e6);
+    if (o.frame_interval > 0 && t.end > 0 && std::isfinite(t.end)) {
+        const double frames = std::floor(t.end / o.frame_interval + 1e-9) + 1;
+        if (frames > limits.max_frames)
+            bad("output.frame_interval",
+                fmt2("too many frames: %g frames is beyond the limit of %g", frames,
+                     double(limits.max_frames)));
+    }
+    in_range("output.stats_interval", o.stats_interval, 0.0, 1e6, true);
+    if (o.stats_interval > 0 && t.end > 0 && t.end / o.stats_interval > 1e6)
+        bad("output.stats_interval", "too many statistics rows (more than 1e6)");
+    if (o.gauges.size() > 64) bad("output.gauges", "at most 64 gauges");
+    for (size_t k = 0; k < o.gauges.size(); ++k) {
+        const double x = o.gauges[k];
+        if (!(x >= 0 && x <= g.tank_length))
+            bad("output.gauges[" + std::to_string(k) + "]",
+                fmt2("gauge x = %g m is outside the tank (0 to %g m)", x, g.tank_length));
+    }
+
+    if (e.empty()) {
+        const ParticleCounts c = estimate_particles(s);
+        if (c.total() > limits.max_particles)
+            bad("particle_spacing",
+                fmt2("run too large: %g particles is beyond the limit of %g; use a larger "
+                     "particle_spacing",
+                     double(c.total()), double(limits.max_particles)));
+        if (c.water == 0) bad("geometry.column_width", "the scenario holds no water particle");
+    }
+    return e;
+}
+
+// ---------------------------------------------------------------------------------------
+
+struct Simulation::Impl {
+    Settings s;
+    Particles P;
+    int threads = 1;
+    int d = 2;
+    double l0 = 0;
+    const Kernel* kernel = nullptr;
+    double re_n = 0, re_g = 0, re_l = 0;  // radii (m)
+    double skin = 0, search_radius = 0;
+    LatticeConstants lat;
+    double lap_coef = 0;  // 2d / (lambda n0_laplacian)
+
+    NeighborGrid grid;
+    std::vector<double> x_built, z_built;
+    std::vector<std::uint8_t> active;  // not escaped
+    bool grid_stale = true;
+
+    std::vector<double> u_star, w_star, ax, az;  // scratch
+    std::vector<std::uint8_t> dirichlet;
+    std::vector<int> unknown;
+    CsrMatrix A;
+    std::vector<double> b, xsol;
+    std::unique_ptr<PressureSolver> solver;
+    SolveReport last_solve;
+
+    double t = 0, dt_last = 0;
+    long steps = 0;
+    bool done = false;
+    Stability stab;
+    Profile prof;
+    long violations = 0;
+    double max_c = 0;
+    double energy0 = 0;
+    long water_count = 0;
+    double escape_ceiling = 0;
+
+    bool init(std::vector<FieldError>* errors);
+    double choose_time_step();
+    void refresh_neighbours();
+    void predict(double dt);
+    void collide(double dt);
+    void number_density();
+    void assemble(double dt);
+    void solve_pressure();
+    void correct(double dt);
+    void check_stability(double t_before);
+    void mark_unstable(double t_before, const std::string& why);
+    double mechanical_energy() const;
+    bool step();
+};
+
+bool Simulation::Impl::init(std::vector<FieldError>* errors) {
+    kernel = find_kernel(s.mps.kernel);
+    if (!kernel) {
+        if (errors) errors->push_back({"kernel", "unknown kernel '" + s.mps.kernel + "'"});
+        return false;
+    }
+    threads = s.threads > 0 ? s.threads : std::max(1, omp_get_num_procs());
+    d = s.dimension;
+    l0 = s.particle_spacing;
+    re_n = s.mps.radius_number_density * l0;
+    re_g = s.mps.radius_gradient * l0;
+    re_l = s.mps.radius_laplacian * l0;
+    const LatticeSums sn = lattice_sums(*kernel, re_n, l0, d);
+    const LatticeSums sg = lattice_sums(*kernel, re_g, l0, d);
+    const LatticeSums sl = lattice_sums(*kernel, re_l, l0, d);
+    lat.n0_number_density = sn.n0;
+    lat.n0_gradient = sg.n0;
+    lat.n0_laplacian = sl.n0;
+    lat.lambda = sl.lambda;
+    lap_coef = 2.0 * d / (sl.lambda * sl.n0);
+    // Verlet skin: the list holds pairs within re_max + skin and is rebuilt once any
+    // particle has moved skin / 2 since the last build.
+    skin = 0.6 * l0;
+    search_radius = std::max({re_n, re_g, re_l}) + skin;
+
+    const size_t n = P.size();
+    active.assign(n, 1);
+    u_star.assign(n, 0); w_star.assign(n, 0); ax.assign(n, 0); az.assign(n, 0);
+    dirichlet.assign(n, 0);
+    unknown.assign(n, -1);
+    for (size_t i = 0; i < n; ++i) {
+        if (!is_fluid(P.kind[i])) { P.u[i] = P.w[i] = 0; }
+        P.nu_t[i] = 0;
+    }
+    water_count = static_cast<long>(P.count(Kind::Water));
+    escape_ceiling = 3.0 * s.geometry.tank_height + 10 * l0;
+    solver = make_pressure_solver(s.solver, threads);
+    energy0 = mechanical_energy();
+    return true;
+}
+
+double Simulation::Impl::mechanical_energy() const {
+    const double vol = std::pow(l0, d);
+    const double g = s.fluid.gravity;
+    double e = 0;
+    const long n = static_cast<long>(P.size());
+#pragma omp parallel for reduction(+ : e) schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        if (!is_fluid(P.kind[i]) || !active[i]) continue;
+        const double m = P.rho[i] * vol;
+        e += 0.5 * m * (P.u[i] * P.u[i] + P.w[i] * P.w[i]) + m * g * P.z[i];
+    }
+    return e;
+}
+
+double Simulation::Impl::choose_time_step() {
+    double umax = 0, numax = 0;
+    const long n = static_cast<long>(P.size());
+#pragma omp parallel for reduction(max : umax, numax) schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        if (!is_fluid(P.kind[i]) || !active[i]) continue;
+        umax = std::max(umax, std::hypot(P.u[i], P.w[i]));
+        if (s.turbulence.model != TurbulenceModel::None)
+            numax = std::max(numax, P.nu[i] + P.nu_t[i]);
+    }
+    const double remaining = s.time.end - t;
+    double dt;
+    if (s.time.dt) {
+        dt = *s.time.dt;
+        const double c = umax * dt / l0;
+        max_c = std::max(max_c, c);
+        if (c > s.time.courant || numax * dt / (l0 * l0) > s.time.viscous_number) ++violations;
+    } else {
+        // Without a cap the first step (fluid at rest) would be unbounded: the cap is the
+        // Courant step at the free-fall speed of the column's height, sqrt(2 g H).
+        const double u_ref = std::sqrt(2.0 * s.fluid.gravity * s.geometry.column_height);
+        dt = s.time.dt_max ? *s.time.dt_max
+                           : s.time.courant * l0 / std::max(u_ref, 1e-3);
+        if (umax > 0) dt = std::min(dt, s.time.courant * l0 / umax);
+        if (numax > 0) dt = std::min(dt, s.time.viscous_number * l0 * l0 / numax);
+        max_c = std::max(max_c, umax * dt / l0);
+    }
+    // Never step past time.end, and never end on a sliver of a step: the pressure source
+    // scales as 1/dt^2, so a tiny last step would spike the pressure. The steps left are
+    // evened out instead (within 10 % of the chosen step).
+    if (remaining < 10.0 * dt) {
+        const double parts = std::ceil(remaining / dt - 1e-9);
+        dt = remaining / std::max(1.0, parts);
+    }
+    return dt;
+}
+
+void Simulation::Impl::refresh_neighbours() {
+    const size_t n = P.size();
+    bool rebuild = grid_stale;
+    if (!rebuild) {
+        double maxd2 = 0;
+        const long nl = static_cast<long>(n);
+#pragma omp parallel for reduction(max : maxd2) schedule(static) num_threads(threads)
+        for (long i = 0; i < nl; ++i) {
+            if (!is_fluid(P.kind[i]) || !active[i]) continue;
+            const double dx = P.x[i] - x_built[i], dz = P.z[i] - z_built[i];
+            maxd2 = std::max(maxd2, dx * dx + dz * dz);
+        }
+        rebuild = !(maxd2 < 0.25 * skin * skin);  // also rebuilds on NaN
+    }
+    if (!rebuild) return;
+    grid.build(P.x, P.z, active, search_radius, threads);
+    x_built = P.x;
+    z_built = P.z;
+    grid_stale = false;
+}
+
+// Step 1: viscosity and gravity, explicit. The Laplacian of the velocity uses the
+// pairwise viscosity nu_ij (method.md section 6): the arithmetic mean of nu + nu_t within
+// a phase, the harmonic mean across a water-air pair; a wall neighbour (at rest) takes
+// the fluid particle's own value.
+void Simulation::Impl::predict(double dt) {
+    const long n = static_cast<long>(P.size());
+    const bool viscous = s.turbulence.model != TurbulenceModel::None;
+    const double g = s.fluid.gravity;
+    const std::vector<int>& nb = grid.index();
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        u_star[i] = P.u[i];
+        w_star[i] = P.w[i];
+        if (!is_fluid(P.kind[i]) || !active[i]) continue;
+        double lx = 0, lz = 0;
+        if (viscous) {
+            const double nui = P.nu[i] + P.nu_t[i];
+            for (int k = grid.begin(i); k < grid.end(i); ++k) {
+                const int j = nb[k];
+                const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
+                const double r = std::sqrt(dx * dx + dz * dz);
+                if (r >= re_l) continue;
+                const double wij = kernel->w(r, re_l);
+                double nuij = nui;
+                if (is_fluid(P.kind[j])) {
+                    const double nuj = P.nu[j] + P.nu_t[j];
+                    nuij = P.kind[j] == P.kind[i] ? 0.5 * (nui + nuj)
+                                                  : (nui + nuj > 0 ? 2 * nui * nuj / (nui + nuj) : 0);
+                }
+                lx += nuij * (P.u[j] - P.u[i]) * wij;
+                lz += nuij * (P.w[j] - P.w[i]) * wij;
+            }
+        }
+        u_star[i] = P.u[i] + dt * lap_coef * lx;
+        w_star[i] = P.w[i] + dt * (lap_coef * lz - g);
+    }
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        if (!is_fluid(P.kind[i]) || !active[i]) continue;
+        P.u[i] = u_star[i];
+        P.w[i] = w_star[i];
+        P.x[i] += dt * P.u[i];
+        P.z[i] += dt * P.w[i];
+    }
+}
+
+// Step 2: pairs of particles closer than collision_distance * l0 that approach each other
+// exchange momentum along their line of centres with restitution e (MPS-Basic's model).
+// A wall neighbour counts as a particle at rest with the fluid particle's mass.
+void Simulation::Impl::collide(double dt) {
+    const long n = static_cast<long>(P.size());
+    const double rc = s.mps.collision_distance * l0;
+    if (rc <= 0) return;
+    const double e = s.mps.restitution;
+    const std::vector<int>& nb = grid.index();
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        u_star[i] = P.u[i];
+        w_star[i] = P.w[i];
+        if (!is_fluid(P.kind[i]) || !active[i]) continue;
+        const double mi = P.rho[i];
+        for (int k = grid.begin(i); k < grid.end(i); ++k) {
+            const int j = nb[k];
+            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
+            const double r2 = dx * dx + dz * dz;
+            if (r2 >= rc * rc || r2 <= 0) continue;
+            const double r = std::sqrt(r2);
+            const double ex = dx / r, ez = dz / r;
+            const double approach = (P.u[i] - P.u[j]) * ex + (P.w[i] - P.w[j]) * ez;
+            if (approach <= 0) continue;
+            const double mj = is_fluid(P.kind[j]) ? P.rho[j] : mi;
+            const double impulse = (1.0 + e) * mj / (mi + mj) * approach;
+            u_star[i] -= impulse * ex;
+            w_star[i] -= impulse * ez;
+        }
+    }
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        if (!is_fluid(P.kind[i]) || !active[i]) continue;
+        P.x[i] += dt * (u_star[i] - P.u[i]);
+        P.z[i] += dt * (w_star[i] - P.w[i]);
+        P.u[i] = u_star[i];
+        P.w[i] = w_star[i];
+    }
+}
+
+// Step 3: number density at r*, and the surface. Dirichlet (p = 0) rows: dummies, and
+// fluid or wall particles with n* < beta n0. The free-surface flag of a water particle
+// counts water and wall neighbours only (method.md section 8; in one phase the same set).
+void Simulation::Impl::number_density() {
+    const long n = static_cast<long>(P.size());
+    const double n0 = lat.n0_number_density;
+    const double beta = s.mps.surface_threshold;
+    const std::vector<int>& nb = grid.index();
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        P.flags[i] &= static_cast<std::uint8_t>(~kFreeSurface);
+        if (P.kind[i] == Kind::Dummy || !active[i]) {
+            P.n[i] = 0;
+            dirichlet[i] = 1;
+            continue;
+        }
+        double ni = 0, n_water = 0;
+        for (int k = grid.begin(i); k < grid.end(i); ++k) {
+            const int j = nb[k];
+            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
+            const double r = std::sqrt(dx * dx + dz * dz);
+            if (r >= re_n) continue;
+            const double wij = kernel->w(r, re_n);
+            ni += wij;
+            if (P.kind[j] != Kind::Air) n_water += wij;
+        }
+        P.n[i] = ni;
+        dirichlet[i] = ni < beta * n0;
+        const bool surface = P.kind[i] == Kind::Water ? n_water < beta * n0 : dirichlet[i];
+        if (surface) P.flags[i] |= kFreeSurface;
+    }
+}
+
+// Step 4a: the pressure equation's rows, one per non-Dirichlet fluid or wall particle.
+void Simulation::Impl::assemble(double dt) {
+    const int n = static_cast<int>(P.size());
+    int m = 0;
+    for (int i = 0; i < n; ++i) unknown[i] = dirichlet[i] ? -1 : m++;
+    const std::vector<int>& nb = grid.index();
+    A.rows = m;
+    A.row_start.assign(m + 1, 0);
+    // Pass 1: row lengths (the diagonal plus unknown neighbours within re_l).
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (int i = 0; i < n; ++i) {
+        if (unknown[i] < 0) continue;
+        int count = 1;
+        for (int k = grid.begin(i); k < grid.end(i); ++k) {
+            const int j = nb[k];
+            if (unknown[j] < 0) continue;
+            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
+            if (dx * dx + dz * dz < re_l * re_l) ++count;
+        }
+        A.row_start[unknown[i] + 1] = count;
+    }
+    for (int r = 0; r < m; ++r) A.row_start[r + 1] += A.row_start[r];
+    A.col.resize(A.row_start[m]);
+    A.val.resize(A.row_start[m]);
+    b.resize(m);
+    xsol.resize(m);
+    const double n0 = lat.n0_number_density;
+    const double kappa_dt2 = s.mps.compressibility / (dt * dt);
+    const double relax_dt2 = s.mps.relaxation / (dt * dt);
+    // Pass 2: coefficients. Neighbour lists are sorted by index and unknown ids grow with
+    // the index, so each row comes out sorted; the diagonal is slotted in its place.
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (int i = 0; i < n; ++i) {
+        const int row = unknown[i];
+        if (row < 0) continue;
+        int slot = A.row_start[row];
+        int diag = -1;
+        double sum = 0;
+        for (int k = grid.begin(i); k < grid.end(i); ++k) {
+            const int j = nb[k];
+            if (P.kind[j] == Kind::Dummy || !active[j]) continue;
+            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
+            const double r2 = dx * dx + dz * dz;
+            if (r2 >= re_l * re_l) continue;  // the same test as pass 1
+            if (diag < 0 && j > i) diag = slot++;
+            const double wij = kernel->w(std::sqrt(r2), re_l);
+            const double aij = lap_coef * wij * 2.0 / (P.rho[i] + P.rho[j]);
+            sum += aij;
+            if (unknown[j] >= 0) {
+                A.col[slot] = unknown[j];
+                A.val[slot] = -aij;
+                ++slot;
+            }
+        }
+        if (diag < 0) diag = slot++;
+        A.col[diag] = row;
+        A.val[diag] = sum + kappa_dt2;
+        b[row] = relax_dt2 * (P.n[i] - n0) / n0;
+        xsol[row] = P.p[i];  // warm start
+    }
+}
+
+// Step 4b: solve, scatter, clamp.
+void Simulation::Impl::solve_pressure() {
+    last_solve = solver->solve(A, b, xsol);
+    const long n = static_cast<long>(P.size());
+    const bool clamp = s.mps.clamp_negative_pressure;
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        const int row = unknown[i];
+        double p = row >= 0 ? xsol[row] : 0.0;
+        if (clamp && p < 0) p = 0;
+        P.p[i] = p;
+    }
+}
+
+// Step 5: the pressure gradient with p_hat_i = min(p_i, p_j) over the gradient's support,
+// density-weighted, and the position correction.
+void Simulation::Impl::correct(double dt) {
+    const long n = static_cast<long>(P.size());
+    const double coef = d / lat.n0_gradient;
+    const std::vector<int>& nb = grid.index();
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        ax[i] = az[i] = 0;
+        if (!is_fluid(P.kind[i]) || !active[i]) continue;
+        double pmin = P.p[i];
+        for (int k = grid.begin(i); k < grid.end(i); ++k) {
+            const int j = nb[k];
+            if (P.kind[j] == Kind::Dummy || !active[j]) continue;
+            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
+            if (dx * dx + dz * dz < re_g * re_g) pmin = std::min(pmin, P.p[j]);
+        }
+        double gx = 0, gz = 0;
+        for (int k = grid.begin(i); k < grid.end(i); ++k) {
+            const int j = nb[k];
+            if (P.kind[j] == Kind::Dummy || !active[j]) continue;
+            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
+            const double r2 = dx * dx + dz * dz;
+            if (r2 >= re_g * re_g || r2 <= 0) continue;
+            const double wij = kernel->w(std::sqrt(r2), re_g);
+            const double f = (P.p[j] - pmin) / r2 * wij * 2.0 / (P.rho[i] + P.rho[j]);
+            gx += f * dx;
+            gz += f * dz;
+        }
+        ax[i] = -coef * gx;
+        az[i] = -coef * gz;
+    }
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        if (!is_fluid(P.kind[i]) || !active[i]) continue;
+        P.u[i] += dt * ax[i];
+        P.w[i] += dt * az[i];
+        P.x[i] += dt * dt * ax[i];
+        P.z[i] += dt * dt * az[i];
+    }
+}
+
+void Simulation::Impl::mark_unstable(double t_before, const std::string& why) {
+    if (!stab.stable) return;
+    stab.stable = false;
+    stab.stable_until = t_before;
+    stab.reason = why;
+    if (s.stability.stop_when_unstable) done = true;
+}
+
+// Step 6: the instability criteria of method.md section 9, and escaped particles.
+void Simulation::Impl::check_stability(double t_before) {
+    const long n = static_cast<long>(P.size());
+    long nonfinite = -1;
+    const double xlo = -0.5 * l0, xhi = s.geometry.tank_length + 0.5 * l0;
+    const double zlo = -0.5 * l0;
+    for (long i = 0; i < n; ++i) {
+        if (!is_fluid(P.kind[i]) || !active[i]) continue;
+        if (!std::isfinite(P.x[i]) || !std::isfinite(P.z[i]) || !std::isfinite(P.u[i]) ||
+            !std::isfinite(P.w[i]) || !std::isfinite(P.p[i])) {
+            if (nonfinite < 0) nonfinite = i;
+            continue;
+        }
+        if (P.x[i] < xlo || P.x[i] > xhi || P.z[i] < zlo || P.z[i] > escape_ceiling) {
+            active[i] = 0;
+            P.flags[i] |= kEscaped;
+            P.flags[i] &= static_cast<std::uint8_t>(~kFreeSurface);
+            P.u[i] = P.w[i] = P.p[i] = 0;
+            grid_stale = true;
+        }
+    }
+    if (nonfinite >= 0) {
+        mark_unstable(t_before, "non-finite position, velocity or pressure (particle " +
+                                    std::to_string(nonfinite) + ")");
+        return;
+    }
+    if (!last_solve.ok && !(last_solve.residual < 1e3 * s.solver.tolerance)) {
+        mark_unstable(t_before, "pressure solve failed: " + last_solve.message);
+        return;
+    }
+    long escaped = 0;
+    for (long i = 0; i < n; ++i) escaped += (P.kind[i] == Kind::Water && !active[i]);
+    if (water_count > 0 &&
+        escaped > s.stability.max_escaped_fraction * static_cast<double>(water_count)) {
+        mark_unstable(t_before, fmt2("%.3g%% of the water particles left the tank (limit %.3g%%)",
+                                     100.0 * escaped / water_count,
+                                     100.0 * s.stability.max_escaped_fraction));
+        return;
+    }
+    const double e = mechanical_energy();
+    if (energy0 > 0 && e > (1.0 + s.stability.max_energy_growth) * energy0) {
+        mark_unstable(t_before, fmt2("mechanical energy grew %.3g%% above its initial value "
+                                     "(limit %.3g%%)",
+                                     100.0 * (e / energy0 - 1.0),
+                                     100.0 * s.stability.max_energy_growth));
+        return;
+    }
+    if (stab.stable) stab.stable_until = t;
+}
+
+bool Simulation::Impl::step() {
+    if (done) return false;
+    const double t_before = t;
+    const double dt = choose_time_step();
+    if (!(dt > 0)) { done = true; return false; }
+    {
+        StageTimer timer(prof.neighbours);
+        refresh_neighbours();
+    }
+    { StageTimer timer(prof.viscosity); predict(dt); }
+    { StageTimer timer(prof.neighbours); refresh_neighbours(); }
+    { StageTimer timer(prof.collision); collide(dt); }
+    { StageTimer timer(prof.number_density); number_density(); }
+    { StageTimer timer(prof.assemble); assemble(dt); }
+    { StageTimer timer(prof.solve); solve_pressure(); }
+    { StageTimer timer(prof.correct); correct(dt); }
+    t += dt;
+    dt_last = dt;
+    ++steps;
+    {
+        StageTimer timer(prof.checks);
+        check_stability(t_before);
+    }
+    if (t >= s.time.end * (1 - 1e-12)) done = true;
+    return !done;
+}
+
+// ---------------------------------------------------------------------------------------
+
+Simulation::Simulation(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Simulation::~Simulation() = default;
+
+std::unique_ptr<Simulation> Simulation::create(const Settings& s, const Limits& limits,
+                                               std::vector<FieldError>* errors) {
+    std::vector<FieldError> e = validate(s, limits);
+    if (!e.empty()) {
+        if (errors) *errors = std::move(e);
+        return nullptr;
+    }
+    return create_from(s, build_scenario(s), errors);
+}
+
+std::unique_ptr<Simulation> Simulation::create_from(const Settings& s, Particles particles,
+                                                    std::vector<FieldError>* errors) {
+    auto impl = std::make_unique<Impl>();
+    impl->s = s;
+    impl->P = std::move(particles);
+    if (!impl->init(errors)) return nullptr;
+    return std::unique_ptr<Simulation>(new Simulation(std::move(impl)));
+}
+
+bool Simulation::step() { return impl_->step(); }
+bool Simulation::finished() const { return impl_->done; }
+double Simulation::time() const { return impl_->t; }
+long Simulation::step_count() const { return impl_->steps; }
+double Simulation::last_dt() const { return impl_->dt_last; }
+long Simulation::limit_violations() const { return impl_->violations; }
+double Simulation::max_courant() const { return impl_->max_c; }
+const Particles& Simulation::particles() const { return impl_->P; }
+const Stability& Simulation::stability() const { return impl_->stab; }
+const Profile& Simulation::profile() const { return impl_->prof; }
+const Settings& Simulation::settings() const { return impl_->s; }
+const LatticeConstants& Simulation::lattice() const { return impl_->lat; }
+
+// The statistics of method.md section 10 at the current state.
+StatsRow Simulation::measure() const {
+    const Impl& m = *impl_;
+    const Particles& P = m.P;
+    StatsRow r;
+    r.t = m.t;
+    r.step = m.steps;
+    r.dt = m.dt_last;
+    r.solver_iterations = m.last_solve.iterations;
+    r.solver_residual = m.last_solve.residual;
+    const double l0 = m.l0;
+    const double vol = std::pow(l0, m.d);
+    const double g = m.s.fluid.gravity;
+    r.front_x = 0;
+    r.column_height = 0;
+    const std::vector<double>& gx = m.s.output.gauges;
+    r.gauges.assign(gx.size(), 0.0);
+    for (size_t i = 0; i < P.size(); ++i) {
+        const bool water = P.kind[i] == Kind::Water;
+        if (!m.active[i]) {
+            r.escaped += water;
+            continue;
+        }
+        if (!is_fluid(P.kind[i])) continue;
+        const double mass = P.rho[i] * vol;
+        const double v2 = P.u[i] * P.u[i] + P.w[i] * P.w[i];
+        r.kinetic_energy += 0.5 * mass * v2;
+        r.potential_energy += mass * g * P.z[i];
+        r.max_speed = std::max(r.max_speed, std::sqrt(v2));
+        r.max_pressure = std::max(r.max_pressure, P.p[i]);
+        if (!water) continue;
+        if (P.flags[i] & kFreeSurface) ++r.free_surface_count;
+        if (P.z[i] < 2 * l0) r.front_x = std::max(r.front_x, P.x[i]);
+        if (P.x[i] < 2 * l0) r.column_height = std::max(r.column_height, P.z[i]);
+        // Surface elevation at a gauge: the top of the highest water particle whose
+        // centre lies within l0 of the gauge's x (0 where there is no water).
+        for (size_t k = 0; k < gx.size(); ++k)
+            if (std::abs(P.x[i] - gx[k]) < l0)
+                r.gauges[k] = std::max(r.gauges[k], P.z[i] + 0.5 * l0);
+    }
+    return r;
+}
+
+}  // namespace mps

@@ -1,0 +1,109 @@
+// engine/simulation.hpp: the public face of the MPS engine (engine layer: no JSON, HTTP
+// or SQLite; never throws or exits on bad input, it returns FieldErrors instead).
+//
+//   std::vector<mps::FieldError> errors;
+//   auto sim = mps::Simulation::create(settings, limits, &errors);   // null on bad input
+//   while (sim->step()) { ... sim->measure() ... }
+//   sim->stability();   // stable, stable_until, reason
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "particles.hpp"
+#include "settings.hpp"
+
+namespace mps {
+
+// One row of the surface statistics (method.md section 10, service.md column names).
+struct StatsRow {
+    double t = 0;
+    long step = 0;
+    double dt = 0;
+    long free_surface_count = 0;
+    double front_x = 0;          // largest x of water within 2 l0 of the floor (m)
+    double column_height = 0;    // largest z of water within 2 l0 of the left wall (m)
+    double kinetic_energy = 0;   // J per metre of depth (2-D)
+    double potential_energy = 0; // J per metre of depth, z measured from the floor
+    double max_pressure = 0;     // Pa
+    double max_speed = 0;        // m/s, fluid particles
+    long escaped = 0;            // water particles that left the tank
+    int solver_iterations = 0;
+    double solver_residual = 0;
+    std::vector<double> gauges;  // eta@X: surface elevation at each output.gauges x (m)
+};
+
+// Seconds spent in each stage of step(), summed over the run.
+struct Profile {
+    double neighbours = 0, viscosity = 0, collision = 0, number_density = 0,
+           assemble = 0, solve = 0, correct = 0, checks = 0;
+    double total() const {
+        return neighbours + viscosity + collision + number_density + assemble + solve +
+               correct + checks;
+    }
+};
+
+struct Stability {
+    bool stable = true;
+    double stable_until = 0;  // last simulated time at which the run was still stable
+    std::string reason;       // empty while stable
+};
+
+// Lattice constants of the chosen kernel and radii (method.md section 4).
+struct LatticeConstants {
+    double n0_number_density = 0, n0_gradient = 0, n0_laplacian = 0;
+    double lambda = 0;
+};
+
+class Simulation {
+public:
+    // Every range and consistency error of the settings; empty when the run can be made.
+    static std::vector<FieldError> validate(const Settings& s, const Limits& limits);
+    // Builds the scenario's particles. Returns null (and fills *errors) on bad settings.
+    static std::unique_ptr<Simulation> create(const Settings& s, const Limits& limits,
+                                              std::vector<FieldError>* errors);
+    // Builds from given particles (tests): walls, dummies and fluid as the caller lays them.
+    static std::unique_ptr<Simulation> create_from(const Settings& s, Particles particles,
+                                                   std::vector<FieldError>* errors);
+    ~Simulation();
+    Simulation(const Simulation&) = delete;
+    Simulation& operator=(const Simulation&) = delete;
+
+    // Advances one time step. Returns false once the run is over: time.end reached, or it
+    // became unstable and stability.stop_when_unstable is set. Never runs past time.end.
+    bool step();
+    bool finished() const;
+
+    double time() const;
+    long step_count() const;
+    double last_dt() const;
+    // Courant-limited steps are never violated; with a fixed time.dt this counts the steps
+    // whose C or viscous number exceeded the limits, and the largest C seen.
+    long limit_violations() const;
+    double max_courant() const;
+
+    StatsRow measure() const;  // statistics of the current state
+    const Particles& particles() const;
+    const Stability& stability() const;
+    const Profile& profile() const;
+    const Settings& settings() const;
+    const LatticeConstants& lattice() const;
+
+private:
+    struct Impl;
+    explicit Simulation(std::unique_ptr<Impl> impl);
+    std::unique_ptr<Impl> impl_;
+};
+
+// Particle counts a scenario would build, without building it (for size limits).
+struct ParticleCounts {
+    long water = 0, air = 0, wall = 0, dummy = 0;
+    long total() const { return water + air + wall + dummy; }
+};
+ParticleCounts estimate_particles(const Settings& s);
+
+// Builds the particles of s.scenario (scenario.cpp).
+Particles build_scenario(const Settings& s);
+
+}  // namespace mps

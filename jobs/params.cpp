@@ -1,0 +1,895 @@
+// jobs/params.cpp: presets, parameter parsing and every JSON text the project writes
+// (see params.hpp). Jobs layer; the only translation unit of the project that includes
+// nlohmann/json.
+//
+// One table, fields(), drives reading, writing and the schema: each row is a dotted key,
+// its type, and how to reach the member of Settings. A new parameter in settings.hpp is
+// one new row here and one in docs/parameters.md.
+#include "params.hpp"
+
+#include <algorithm>
+#include <array>
+#include <climits>
+#include <cmath>
+#include <cstddef>
+#include <functional>
+#include <optional>
+#include <set>
+#include <utility>
+
+#include <nlohmann/json.hpp>
+
+#include "kernels/kernels.hpp"
+#include "simulation.hpp"
+
+namespace mps::jobs {
+namespace {
+
+// Ordered, so that written files follow settings.hpp and errors follow the document.
+using Json = nlohmann::ordered_json;
+using Errors = std::vector<FieldError>;
+
+// ---- Text helpers ------------------------------------------------------------------
+
+// Dumps any value; bytes that are not UTF-8 (possible in --set strings) are replaced.
+std::string dump(const Json& j, int indent) {
+    return j.dump(indent, ' ', false, Json::error_handler_t::replace);
+}
+
+std::string json_quote(const std::string& s) { return dump(Json(s), -1); }
+
+// What a value is, for "got ..." in messages: `string "abc"`, `number 2.5`, `null`.
+std::string describe(const Json& v) {
+    switch (v.type()) {
+    case Json::value_t::null: return "null";
+    case Json::value_t::boolean: return v.get<bool>() ? "boolean true" : "boolean false";
+    case Json::value_t::number_integer:
+    case Json::value_t::number_unsigned:
+    case Json::value_t::number_float: return "number " + dump(v, -1);
+    case Json::value_t::string: {
+        std::string s = v.get<std::string>();
+        if (s.size() > 40) s = s.substr(0, 40) + "...";
+        return "string " + json_quote(s);
+    }
+    case Json::value_t::array: return "an array";
+    case Json::value_t::object: return "an object";
+    default: return v.type_name();
+    }
+}
+
+// "\"a\", \"b\" or \"c\""
+std::string alternatives(const std::vector<std::string>& choices) {
+    std::string s;
+    for (std::size_t i = 0; i < choices.size(); ++i) {
+        if (i > 0) s += (i + 1 == choices.size()) ? " or " : ", ";
+        s += json_quote(choices[i]);
+    }
+    return s;
+}
+
+std::vector<std::string> split(const std::string& s, char sep) {
+    std::vector<std::string> parts;
+    std::size_t start = 0;
+    for (std::size_t i = 0; i <= s.size(); ++i) {
+        if (i == s.size() || s[i] == sep) {
+            parts.push_back(s.substr(start, i - start));
+            start = i + 1;
+        }
+    }
+    return parts;
+}
+
+std::string last_component(const std::string& key) {
+    const std::size_t dot = key.rfind('.');
+    return dot == std::string::npos ? key : key.substr(dot + 1);
+}
+
+// Edit distance counting a swap of neighbouring letters as one edit
+// (optimal string alignment).
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+    const std::size_t n = a.size(), m = b.size();
+    std::vector<std::vector<std::size_t>> d(n + 1, std::vector<std::size_t>(m + 1));
+    for (std::size_t i = 0; i <= n; ++i) d[i][0] = i;
+    for (std::size_t j = 0; j <= m; ++j) d[0][j] = j;
+    for (std::size_t i = 1; i <= n; ++i) {
+        for (std::size_t j = 1; j <= m; ++j) {
+            const std::size_t cost = a[i - 1] == b[j - 1] ? 0 : 1;
+            d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
+            if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
+                d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+        }
+    }
+    return d[n][m];
+}
+
+// The candidate closest to `word`, if it is close enough to be a likely typo: whole
+// keys are compared ("time.ends" -> "time.end"), and so are their last components, so
+// that a key in the wrong group is found too ("courant" -> "time.courant").
+std::optional<std::string> closest(const std::string& word,
+                                   const std::vector<std::string>& candidates) {
+    std::optional<std::string> best;
+    std::size_t best_distance = 0;
+    const std::string word_last = last_component(word);
+    for (const std::string& c : candidates) {
+        const std::string c_last = last_component(c);
+        const std::size_t d_full = edit_distance(word, c);
+        const std::size_t d_last = edit_distance(word_last, c_last);
+        const std::size_t allowed_full = std::max<std::size_t>(1, std::min(word.size(), c.size()) / 4);
+        const std::size_t allowed_last =
+            std::max<std::size_t>(1, std::min(word_last.size(), c_last.size()) / 4);
+        std::optional<std::size_t> d;
+        if (d_full <= allowed_full) d = d_full;
+        if (d_last <= allowed_last && (!d || d_last < *d)) d = d_last;
+        if (d && (!best || *d < best_distance)) {
+            best = c;
+            best_distance = *d;
+        }
+    }
+    return best;
+}
+
+// ---- Enumerations ------------------------------------------------------------------
+
+template <class E>
+struct Name {
+    E value;
+    const char* text;
+};
+
+constexpr std::array<Name<Scenario>, 2> kScenarios{{
+    {Scenario::DamBreak, "dam-break"},
+    {Scenario::Hydrostatic, "hydrostatic"},
+}};
+constexpr std::array<Name<PhaseSet>, 2> kPhaseSets{{
+    {PhaseSet::Water, "water"},
+    {PhaseSet::WaterAir, "water-air"},
+}};
+constexpr std::array<Name<TurbulenceModel>, 5> kTurbulenceModels{{
+    {TurbulenceModel::None, "none"},
+    {TurbulenceModel::Laminar, "laminar"},
+    {TurbulenceModel::Constant, "constant"},
+    {TurbulenceModel::MixingLength, "mixing-length"},
+    {TurbulenceModel::Smagorinsky, "smagorinsky"},
+}};
+constexpr std::array<Name<SolverKind>, 2> kSolverKinds{{
+    {SolverKind::ConjugateGradient, "cg"},
+    {SolverKind::Cholmod, "cholmod"},
+}};
+
+// Each table lists every enumerator in declaration order, up to the last one declared
+// today; an enumerator inserted in settings.hpp breaks this until it is named here (one
+// appended after the last is not caught: the enums carry no count).
+template <class E, std::size_t N>
+constexpr bool complete(const std::array<Name<E>, N>& names, E last) {
+    for (std::size_t i = 0; i < N; ++i)
+        if (static_cast<std::size_t>(names[i].value) != i) return false;
+    return static_cast<std::size_t>(last) + 1 == N;
+}
+static_assert(complete(kScenarios, Scenario::Hydrostatic));
+static_assert(complete(kPhaseSets, PhaseSet::WaterAir));
+static_assert(complete(kTurbulenceModels, TurbulenceModel::Smagorinsky));
+static_assert(complete(kSolverKinds, SolverKind::Cholmod));
+
+template <class E, std::size_t N>
+std::vector<std::string> texts(const std::array<Name<E>, N>& names) {
+    std::vector<std::string> out;
+    for (const auto& n : names) out.push_back(n.text);
+    return out;
+}
+
+template <class E, std::size_t N>
+std::string text_of(const std::array<Name<E>, N>& names, E value) {
+    for (const auto& n : names)
+        if (n.value == value) return n.text;
+    return "?";  // unreachable while the tables list every enumerator
+}
+
+template <class E, std::size_t N>
+E value_of(const std::array<Name<E>, N>& names, const std::string& text) {
+    for (const auto& n : names)
+        if (text == n.text) return n.value;
+    return names[0].value;  // unreachable: text was checked against texts(names)
+}
+
+std::vector<std::string> kernel_choices() {
+    std::vector<std::string> out;
+    for (const Kernel& k : kernels()) out.push_back(k.id);
+    return out;
+}
+
+// ---- Reading one value -------------------------------------------------------------
+// Each returns the value, or nothing after adding an error naming `key`.
+
+std::optional<double> read_number(const Json& v, const std::string& key, Errors& errors) {
+    if (!v.is_number()) {
+        errors.push_back({key, "must be a number, got " + describe(v)});
+        return std::nullopt;
+    }
+    return v.get<double>();
+}
+
+// The outer optional is "read correctly", the inner one the value (null: absent).
+std::optional<std::optional<double>> read_number_or_null(const Json& v, const std::string& key,
+                                                         Errors& errors) {
+    if (v.is_null()) return std::optional<double>();
+    if (!v.is_number()) {
+        errors.push_back({key, "must be a number or null, got " + describe(v)});
+        return std::nullopt;
+    }
+    return std::optional<double>(v.get<double>());
+}
+
+// Any JSON number with no fractional part that fits an int (2 and 2.0 alike).
+std::optional<int> read_integer(const Json& v, const std::string& key, Errors& errors) {
+    bool fits = false;
+    long long value = 0;
+    if (v.is_number_unsigned()) {
+        const auto u = v.get<unsigned long long>();
+        fits = u <= static_cast<unsigned long long>(INT_MAX);
+        value = static_cast<long long>(fits ? u : 0);
+    } else if (v.is_number_integer()) {
+        value = v.get<long long>();
+        fits = value >= INT_MIN && value <= INT_MAX;
+    } else if (v.is_number_float()) {
+        const double d = v.get<double>();
+        if (std::floor(d) != d) {
+            errors.push_back({key, "must be an integer, got " + describe(v)});
+            return std::nullopt;
+        }
+        fits = d >= INT_MIN && d <= INT_MAX;
+        value = fits ? static_cast<long long>(d) : 0;
+    } else {
+        errors.push_back({key, "must be an integer, got " + describe(v)});
+        return std::nullopt;
+    }
+    if (!fits) {
+        errors.push_back({key, "must be an integer of at most 10 digits, got " + describe(v)});
+        return std::nullopt;
+    }
+    return static_cast<int>(value);
+}
+
+std::optional<bool> read_boolean(const Json& v, const std::string& key, Errors& errors) {
+    if (!v.is_boolean()) {
+        errors.push_back({key, "must be true or false, got " + describe(v)});
+        return std::nullopt;
+    }
+    return v.get<bool>();
+}
+
+std::optional<std::string> read_choice(const Json& v, const std::string& key,
+                                       const std::vector<std::string>& choices,
+                                       Errors& errors) {
+    if (v.is_string()) {
+        const std::string s = v.get<std::string>();
+        if (std::find(choices.begin(), choices.end(), s) != choices.end()) return s;
+    }
+    errors.push_back({key, "must be one of " + alternatives(choices) + ", got " + describe(v)});
+    return std::nullopt;
+}
+
+// An array of numbers; each bad element is named "key[i]".
+std::optional<std::vector<double>> read_number_list(const Json& v, const std::string& key,
+                                                    Errors& errors) {
+    if (!v.is_array()) {
+        errors.push_back({key, "must be an array of numbers, got " + describe(v)});
+        return std::nullopt;
+    }
+    std::vector<double> out;
+    bool good = true;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+        if (v[i].is_number()) {
+            out.push_back(v[i].get<double>());
+        } else {
+            errors.push_back({key + "[" + std::to_string(i) + "]",
+                              "must be a number, got " + describe(v[i])});
+            good = false;
+        }
+    }
+    if (!good) return std::nullopt;
+    return out;
+}
+
+// ---- The parameter table -----------------------------------------------------------
+
+enum class Type { Number, NumberOrNull, Integer, Boolean, Choice, NumberList };
+
+struct Field {
+    std::string key;                   // dotted
+    Type type;
+    std::vector<std::string> choices;  // Type::Choice: the allowed strings
+    // Applies a JSON value to the setting, or adds errors naming `key`.
+    std::function<void(Settings&, const Json&, const std::string& key, Errors&)> read;
+    std::function<Json(const Settings&)> write;
+};
+
+// The member of a Settings (const or not) that a field reads and writes.
+#define MEMBER(path) [](auto& s) -> auto& { return s.path; }
+
+template <class At>
+Field number(std::string key, At at) {
+    return {std::move(key), Type::Number, {},
+            [at](Settings& s, const Json& v, const std::string& k, Errors& e) {
+                if (auto x = read_number(v, k, e)) at(s) = *x;
+            },
+            [at](const Settings& s) { return Json(at(s)); }};
+}
+
+template <class At>
+Field number_or_null(std::string key, At at) {
+    return {std::move(key), Type::NumberOrNull, {},
+            [at](Settings& s, const Json& v, const std::string& k, Errors& e) {
+                if (auto x = read_number_or_null(v, k, e)) at(s) = *x;
+            },
+            [at](const Settings& s) {
+                const std::optional<double>& x = at(s);
+                return x ? Json(*x) : Json(nullptr);
+            }};
+}
+
+template <class At>
+Field integer(std::string key, At at) {
+    return {std::move(key), Type::Integer, {},
+            [at](Settings& s, const Json& v, const std::string& k, Errors& e) {
+                if (auto x = read_integer(v, k, e)) at(s) = *x;
+            },
+            [at](const Settings& s) { return Json(at(s)); }};
+}
+
+template <class At>
+Field boolean(std::string key, At at) {
+    return {std::move(key), Type::Boolean, {},
+            [at](Settings& s, const Json& v, const std::string& k, Errors& e) {
+                if (auto x = read_boolean(v, k, e)) at(s) = *x;
+            },
+            [at](const Settings& s) { return Json(at(s)); }};
+}
+
+template <class E, std::size_t N, class At>
+Field enumeration(std::string key, const std::array<Name<E>, N>& names, At at) {
+    std::vector<std::string> choices = texts(names);
+    const auto* table = &names;  // a namespace-scope constant; captured by pointer
+    return {std::move(key), Type::Choice, choices,
+            [table, choices, at](Settings& s, const Json& v, const std::string& k, Errors& e) {
+                if (auto x = read_choice(v, k, choices, e)) at(s) = value_of(*table, *x);
+            },
+            [table, at](const Settings& s) { return Json(text_of(*table, at(s))); }};
+}
+
+// A string member restricted to a list (the kernel id).
+template <class At>
+Field text_choice(std::string key, std::vector<std::string> choices, At at) {
+    return {std::move(key), Type::Choice, choices,
+            [choices, at](Settings& s, const Json& v, const std::string& k, Errors& e) {
+                if (auto x = read_choice(v, k, choices, e)) at(s) = *x;
+            },
+            [at](const Settings& s) { return Json(at(s)); }};
+}
+
+template <class At>
+Field number_list(std::string key, At at) {
+    return {std::move(key), Type::NumberList, {},
+            [at](Settings& s, const Json& v, const std::string& k, Errors& e) {
+                if (auto x = read_number_list(v, k, e)) at(s) = std::move(*x);
+            },
+            [at](const Settings& s) { return Json(at(s)); }};
+}
+
+// Every parameter, in settings.hpp order (the order of params.json).
+const std::vector<Field>& fields() {
+    static const std::vector<Field> table = {
+        enumeration("scenario", kScenarios, MEMBER(scenario)),
+        number("particle_spacing", MEMBER(particle_spacing)),
+        enumeration("phases", kPhaseSets, MEMBER(phases)),
+        integer("dimension", MEMBER(dimension)),
+        integer("threads", MEMBER(threads)),
+        text_choice("kernel", kernel_choices(), MEMBER(mps.kernel)),
+
+        number("geometry.column_width", MEMBER(geometry.column_width)),
+        number("geometry.column_height", MEMBER(geometry.column_height)),
+        number("geometry.tank_length", MEMBER(geometry.tank_length)),
+        number("geometry.tank_height", MEMBER(geometry.tank_height)),
+
+        number("fluid.water_density", MEMBER(fluid.water_density)),
+        number("fluid.water_viscosity", MEMBER(fluid.water_viscosity)),
+        number("fluid.air_density", MEMBER(fluid.air_density)),
+        number("fluid.air_viscosity", MEMBER(fluid.air_viscosity)),
+        number("fluid.gravity", MEMBER(fluid.gravity)),
+
+        enumeration("turbulence.model", kTurbulenceModels, MEMBER(turbulence.model)),
+        number("turbulence.eddy_viscosity", MEMBER(turbulence.eddy_viscosity)),
+        number("turbulence.kappa", MEMBER(turbulence.kappa)),
+        number("turbulence.smagorinsky_cs", MEMBER(turbulence.smagorinsky_cs)),
+
+        number("surface_tension.sigma", MEMBER(surface_tension.sigma)),
+
+        number("mps.radius_number_density", MEMBER(mps.radius_number_density)),
+        number("mps.radius_gradient", MEMBER(mps.radius_gradient)),
+        number("mps.radius_laplacian", MEMBER(mps.radius_laplacian)),
+        number("mps.surface_threshold", MEMBER(mps.surface_threshold)),
+        number("mps.relaxation", MEMBER(mps.relaxation)),
+        number("mps.compressibility", MEMBER(mps.compressibility)),
+        number("mps.collision_distance", MEMBER(mps.collision_distance)),
+        number("mps.restitution", MEMBER(mps.restitution)),
+        boolean("mps.clamp_negative_pressure", MEMBER(mps.clamp_negative_pressure)),
+
+        enumeration("solver.kind", kSolverKinds, MEMBER(solver.kind)),
+        number("solver.tolerance", MEMBER(solver.tolerance)),
+        integer("solver.max_iterations", MEMBER(solver.max_iterations)),
+
+        number("time.end", MEMBER(time.end)),
+        number_or_null("time.dt", MEMBER(time.dt)),
+        number("time.courant", MEMBER(time.courant)),
+        number("time.viscous_number", MEMBER(time.viscous_number)),
+        number_or_null("time.dt_max", MEMBER(time.dt_max)),
+
+        number("stability.max_escaped_fraction", MEMBER(stability.max_escaped_fraction)),
+        number("stability.max_energy_growth", MEMBER(stability.max_energy_growth)),
+        boolean("stability.stop_when_unstable", MEMBER(stability.stop_when_unstable)),
+
+        number("output.frame_interval", MEMBER(output.frame_interval)),
+        number("output.stats_interval", MEMBER(output.stats_interval)),
+        number_list("output.gauges", MEMBER(output.gauges)),
+    };
+    return table;
+}
+
+#undef MEMBER
+
+const Field* find_field(const std::string& key) {
+    for (const Field& f : fields())
+        if (f.key == key) return &f;
+    return nullptr;
+}
+
+// "geometry", "time", ...: the prefixes of the dotted keys, in table order.
+const std::vector<std::string>& groups() {
+    static const std::vector<std::string> list = [] {
+        std::vector<std::string> out;
+        for (const Field& f : fields()) {
+            const std::vector<std::string> parts = split(f.key, '.');
+            std::string prefix;
+            for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+                prefix += (i ? "." : "") + parts[i];
+                if (std::find(out.begin(), out.end(), prefix) == out.end()) out.push_back(prefix);
+            }
+        }
+        return out;
+    }();
+    return list;
+}
+
+bool is_group(const std::string& key) {
+    const auto& g = groups();
+    return std::find(g.begin(), g.end(), key) != g.end();
+}
+
+// The two keys of the {"preset", "params"} form of a job.
+const std::vector<std::string> kJobKeys = {"preset", "params"};
+
+std::string unknown_key_message(const std::string& key, bool job_keys_too) {
+    std::vector<std::string> candidates = groups();
+    for (const Field& f : fields()) candidates.push_back(f.key);
+    if (job_keys_too) candidates.insert(candidates.end(), kJobKeys.begin(), kJobKeys.end());
+    std::string message = "unknown parameter";
+    if (auto guess = closest(key, candidates)) message += "; did you mean " + json_quote(*guess) + "?";
+    return message;
+}
+
+// Applies the keys of a params object (or of the group `prefix` within it) over s.
+// job_keys_too: suggest "preset"/"params" for unknown top-level keys (job bodies).
+void apply_params(const Json& object, const std::string& prefix, Settings& s, Errors& errors,
+                  bool job_keys_too) {
+    for (const auto& item : object.items()) {
+        const std::string& name = item.key();
+        const Json& value = item.value();
+        const std::string key = prefix.empty() ? name : prefix + "." + name;
+        if (name.find('.') != std::string::npos) {
+            const std::vector<std::string> parts = split(name, '.');
+            std::string nested = json_quote(parts[0]) + ": {" + json_quote(parts[1]) + ": ...}";
+            if (find_field(key) || is_group(key))
+                errors.push_back({key, "keys do not contain dots; nest them: " + nested});
+            else
+                errors.push_back({key, unknown_key_message(key, false)});
+        } else if (const Field* f = find_field(key)) {
+            f->read(s, value, key, errors);
+        } else if (is_group(key)) {
+            if (value.is_object())
+                apply_params(value, key, s, errors, false);
+            else
+                errors.push_back({key, "must be an object of " + key + ".* parameters, got " +
+                                           describe(value)});
+        } else {
+            errors.push_back({key, unknown_key_message(key, job_keys_too && prefix.empty())});
+        }
+    }
+}
+
+// ---- Parsing text ------------------------------------------------------------------
+
+struct Document {
+    Json value;
+    std::vector<std::string> duplicate_keys;  // dotted paths of keys given twice
+};
+
+// Parses JSON text, noting duplicate keys (which nlohmann would silently collapse).
+// On a syntax error returns nothing and sets *error to the parser's message.
+std::optional<Document> parse_document(const std::string& text, std::string* error) {
+    struct Frame {
+        bool object;
+        std::set<std::string> keys;
+        std::string key;  // the key being read, in an object
+    };
+    std::vector<Frame> stack;
+    Document doc;
+    auto path = [&stack] {
+        std::string p;
+        for (const Frame& f : stack) {
+            if (!f.object) p += "[]";
+            else p += (p.empty() ? "" : ".") + f.key;
+        }
+        return p;
+    };
+    auto callback = [&](int, Json::parse_event_t event, Json& parsed) {
+        switch (event) {
+        case Json::parse_event_t::object_start: stack.push_back({true, {}, {}}); break;
+        case Json::parse_event_t::array_start: stack.push_back({false, {}, {}}); break;
+        case Json::parse_event_t::object_end:
+        case Json::parse_event_t::array_end: stack.pop_back(); break;
+        case Json::parse_event_t::key: {
+            Frame& top = stack.back();
+            top.key = parsed.get<std::string>();
+            if (!top.keys.insert(top.key).second) doc.duplicate_keys.push_back(path());
+            break;
+        }
+        case Json::parse_event_t::value: break;
+        }
+        return true;
+    };
+    try {
+        doc.value = Json::parse(text, callback);
+    } catch (const Json::exception& e) {
+        // "[json.exception.parse_error.101] parse error at line 1, column 9: ..."
+        std::string what = e.what();
+        const std::size_t end = what.find("] ");
+        if (what.rfind("[json.exception.", 0) == 0 && end != std::string::npos)
+            what = what.substr(end + 2);
+        *error = "malformed JSON: " + what;
+        return std::nullopt;
+    }
+    return doc;
+}
+
+std::string unknown_preset_message(const std::string& name) {
+    std::string message = "unknown preset " + json_quote(name);
+    std::vector<std::string> names;
+    for (const Preset& p : presets()) names.push_back(p.name);
+    if (auto guess = closest(name, names)) message += "; did you mean " + json_quote(*guess) + "?";
+    return message + " (known presets: " + preset_names() + ")";
+}
+
+// Sets r.preset and r.settings from a preset name, or adds an error on "preset".
+void start_from_preset(const std::string& name, ParseResult& r) {
+    if (const Preset* p = find_preset(name)) {
+        r.preset = p->name;
+        r.settings = p->settings;
+    } else {
+        r.errors.push_back({"preset", unknown_preset_message(name)});
+    }
+}
+
+// Reads a parsed job body (either form) into r, without validating ranges.
+void read_job(const Document& doc, ParseResult& r) {
+    start_from_preset(kDefaultPreset, r);
+    const Json& body = doc.value;
+    if (!body.is_object()) {
+        r.errors.push_back({"", "a job must be a JSON object, got " + describe(body)});
+        return;
+    }
+    const bool wrapped = body.contains("preset") || body.contains("params");
+    for (std::string key : doc.duplicate_keys) {
+        if (wrapped && key.rfind("params.", 0) == 0) key = key.substr(7);
+        r.errors.push_back({key, "given more than once"});
+    }
+    if (!wrapped) {
+        apply_params(body, "", r.settings, r.errors, true);
+        return;
+    }
+    if (body.contains("preset")) {
+        const Json& preset = body["preset"];
+        if (preset.is_string())
+            start_from_preset(preset.get<std::string>(), r);
+        else
+            r.errors.push_back({"preset", "must be a preset name (" + preset_names() +
+                                              "), got " + describe(preset)});
+    }
+    for (const auto& item : body.items()) {
+        const std::string& key = item.key();
+        if (key == "preset") continue;
+        if (key == "params") {
+            if (item.value().is_object())
+                apply_params(item.value(), "", r.settings, r.errors, false);
+            else
+                r.errors.push_back({"params", "must be an object, got " + describe(item.value())});
+        } else if (find_field(key) || is_group(key)) {
+            r.errors.push_back({key, "misplaced: beside \"preset\", parameters go inside "
+                                     "\"params\""});
+        } else {
+            std::string message = "unknown key";
+            if (auto guess = closest(key, kJobKeys)) message += "; did you mean " + json_quote(*guess) + "?";
+            r.errors.push_back({key, message + " (a job is {\"preset\": NAME, \"params\": {...}})"});
+        }
+    }
+}
+
+// True when a and b name the same parameter, or one is an element or member of the other.
+bool same_field(const std::string& a, const std::string& b) {
+    auto within = [](const std::string& inner, const std::string& outer) {
+        return inner.size() > outer.size() && inner.compare(0, outer.size(), outer) == 0 &&
+               (inner[outer.size()] == '.' || inner[outer.size()] == '[');
+    };
+    return a == b || within(a, b) || within(b, a);
+}
+
+// Appends Simulation::validate's errors, except on fields already reported.
+void validate_into(ParseResult& r, const Limits& limits) {
+    const Errors structural = r.errors;
+    for (FieldError& e : Simulation::validate(r.settings, limits)) {
+        const bool reported = std::any_of(structural.begin(), structural.end(),
+                                          [&](const FieldError& s) { return same_field(s.field, e.field); });
+        if (!reported) r.errors.push_back(std::move(e));
+    }
+}
+
+// Applies one "--set key=value" to r.settings.
+void apply_override(const std::string& arg, ParseResult& r) {
+    const std::size_t eq = arg.find('=');
+    if (eq == std::string::npos || eq == 0) {
+        r.errors.push_back({arg, "--set expects key=value, e.g. time.end=0.5; got " + json_quote(arg)});
+        return;
+    }
+    const std::string key = arg.substr(0, eq);
+    const std::string text = arg.substr(eq + 1);
+    const std::vector<std::string> parts = split(key, '.');
+    if (std::any_of(parts.begin(), parts.end(), [](const std::string& p) { return p.empty(); })) {
+        r.errors.push_back({key, unknown_key_message(key, false)});
+        return;
+    }
+    Json value = Json::parse(text, nullptr, /*allow_exceptions=*/false);
+    if (value.is_discarded()) value = text;  // not JSON: a plain string (kernel=KF6)
+    // {"time": {"end": value}}, then read like any params object.
+    for (auto part = parts.rbegin(); part != parts.rend(); ++part) {
+        Json wrapper = Json::object();
+        wrapper[*part] = std::move(value);
+        value = std::move(wrapper);
+    }
+    apply_params(value, "", r.settings, r.errors, false);
+}
+
+// ---- Writing -----------------------------------------------------------------------
+
+Json settings_object(const Settings& s) {
+    Json out = Json::object();
+    for (const Field& f : fields()) {
+        const std::vector<std::string> parts = split(f.key, '.');
+        Json* at = &out;
+        for (std::size_t i = 0; i + 1 < parts.size(); ++i) at = &(*at)[parts[i]];
+        (*at)[parts.back()] = f.write(s);
+    }
+    return out;
+}
+
+Json finite_or_null(double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); }
+
+Json schema_of(const Field& f, const Settings& defaults) {
+    Json s = Json::object();
+    switch (f.type) {
+    case Type::Number: s["type"] = "number"; break;
+    case Type::NumberOrNull: s["type"] = Json::array({"number", "null"}); break;
+    case Type::Integer: s["type"] = "integer"; break;
+    case Type::Boolean: s["type"] = "boolean"; break;
+    case Type::Choice:
+        s["type"] = "string";
+        s["enum"] = f.choices;
+        break;
+    case Type::NumberList:
+        s["type"] = "array";
+        s["items"] = {{"type", "number"}};
+        break;
+    }
+    s["default"] = f.write(defaults);
+    return s;
+}
+
+Json object_schema() {
+    return {{"type", "object"}, {"additionalProperties", false}, {"properties", Json::object()}};
+}
+
+std::vector<Preset> make_presets() {
+    std::vector<Preset> list;
+
+    const Settings dam_break;  // the defaults of settings.hpp
+    list.push_back({"dam-break",
+                    "Dam break of Koshizuka & Oka (1996): a 0.146 x 0.292 m water column "
+                    "(L x 2L) at the left wall of a 0.584 m tank, l0 = 7.3 mm (L/20), water "
+                    "only, kernel KF1, Courant-limited step, 1 s.",
+                    dam_break});
+
+    Settings fine = dam_break;
+    fine.particle_spacing = 0.0025;
+    list.push_back({"dam-break-fine",
+                    "The dam break at l0 = 2.5 mm (about 6,800 water particles), 1 s.", fine});
+
+    Settings paper = dam_break;
+    paper.particle_spacing = 0.016;
+    paper.time.dt = 0.003;
+    paper.mps.radius_number_density = 1.6;
+    paper.mps.radius_gradient = 1.6;
+    paper.mps.radius_laplacian = 1.6;
+    paper.phases = PhaseSet::WaterAir;
+    paper.turbulence.model = TurbulenceModel::MixingLength;
+    paper.time.end = 4.0;
+    paper.output.gauges = {0.08, 0.20, 0.32, 0.44, 0.56};
+    list.push_back({"dam-break-paper",
+                    "The study's own set-up: l0 = 16 mm, fixed dt = 3 ms, re = 1.6 l0 for "
+                    "every operator, water and air, mixing-length turbulence, 4 s, gauges "
+                    "at 0.08 to 0.56 m. Coarse, as printed.",
+                    paper});
+
+    Settings air = dam_break;
+    air.phases = PhaseSet::WaterAir;
+    air.particle_spacing = 0.0073;
+    list.push_back({"dam-break-air",
+                    "The dam break with air filling the rest of the tank (two phases), "
+                    "l0 = 7.3 mm, 1 s.",
+                    air});
+
+    Settings still = dam_break;
+    still.scenario = Scenario::Hydrostatic;
+    still.geometry.column_height = 0.1;
+    still.geometry.column_width = 0.2;
+    still.geometry.tank_length = 0.2;
+    still.geometry.tank_height = 0.15;
+    still.particle_spacing = 0.005;
+    still.time.end = 1.0;
+    still.output.gauges = {0.1};
+    list.push_back({"hydrostatic",
+                    "Still water 0.1 m deep filling a 0.2 m tank: pressure should settle to "
+                    "rho g (h - z) and the surface stay flat; l0 = 5 mm, 1 s.",
+                    still});
+    return list;
+}
+
+}  // namespace
+
+// ---- Public functions --------------------------------------------------------------
+
+const std::vector<Preset>& presets() {
+    static const std::vector<Preset> list = make_presets();
+    return list;
+}
+
+const Preset* find_preset(const std::string& name) {
+    for (const Preset& p : presets())
+        if (p.name == name) return &p;
+    return nullptr;
+}
+
+std::string preset_names() {
+    std::string s;
+    for (const Preset& p : presets()) s += (s.empty() ? "" : ", ") + p.name;
+    return s;
+}
+
+ParseResult parse_job(const std::string& json_text, const Limits& limits) {
+    ParseResult r;
+    start_from_preset(kDefaultPreset, r);
+    std::string syntax;
+    const std::optional<Document> doc = parse_document(json_text, &syntax);
+    if (!doc) {
+        r.errors.push_back({"", syntax});
+        r.syntax_error = true;
+        return r;
+    }
+    read_job(*doc, r);
+    validate_into(r, limits);
+    return r;
+}
+
+ParseResult resolve_cli(CliSource kind, const std::string& text,
+                        const std::vector<std::string>& set_overrides, const Limits& limits) {
+    ParseResult r;
+    start_from_preset(kDefaultPreset, r);
+    if (kind == CliSource::Preset) {
+        start_from_preset(text, r);
+    } else {
+        std::string syntax;
+        const std::optional<Document> doc = parse_document(text, &syntax);
+        if (!doc) {
+            r.errors.push_back({"", syntax});
+            r.syntax_error = true;
+            return r;
+        }
+        read_job(*doc, r);
+    }
+    for (const std::string& arg : set_overrides) apply_override(arg, r);
+    validate_into(r, limits);
+    return r;
+}
+
+std::string settings_to_json(const Settings& s, int indent) {
+    return dump(settings_object(s), indent);
+}
+
+std::string result_to_json(const RunResult& r, int indent) {
+    Json j = Json::object();
+    j["stable"] = r.stable;
+    j["stable_until"] = finite_or_null(r.stable_until);
+    j["instability_reason"] = r.stable ? Json(nullptr) : Json(r.instability_reason);
+    j["cancelled"] = r.cancelled;
+    j["sim_time"] = finite_or_null(r.sim_time);
+    j["steps"] = r.steps;
+    j["particles"] = {{"water", r.particles.water},
+                      {"air", r.particles.air},
+                      {"wall", r.particles.wall},
+                      {"dummy", r.particles.dummy}};
+    j["wall_time_s"] = finite_or_null(r.wall_time_s);
+    j["particle_steps_per_s"] = finite_or_null(r.particle_steps_per_s);
+    j["frames"] = r.frames;
+    j["limit_violations"] = r.limit_violations;
+    j["max_courant"] = finite_or_null(r.max_courant);
+    j["mean_free_surface_count"] = finite_or_null(r.mean_free_surface_count);
+    j["front_error"] = r.front_error ? finite_or_null(*r.front_error) : Json(nullptr);
+    j["lattice"] = {{"n0_number_density", finite_or_null(r.lattice.n0_number_density)},
+                    {"n0_gradient", finite_or_null(r.lattice.n0_gradient)},
+                    {"n0_laplacian", finite_or_null(r.lattice.n0_laplacian)},
+                    {"lambda", finite_or_null(r.lattice.lambda)}};
+    const Profile& p = r.profile;
+    j["profile"] = {{"neighbours", p.neighbours},     {"viscosity", p.viscosity},
+                    {"collision", p.collision},       {"number_density", p.number_density},
+                    {"assemble", p.assemble},         {"solve", p.solve},
+                    {"correct", p.correct},           {"checks", p.checks}};
+    return dump(j, indent);
+}
+
+std::string presets_to_json(int indent) {
+    Json list = Json::array();
+    for (const Preset& p : presets())
+        list.push_back({{"name", p.name},
+                        {"description", p.description},
+                        {"params", settings_object(p.settings)}});
+    return dump(list, indent);
+}
+
+std::string errors_to_json(const std::vector<FieldError>& errors, int indent) {
+    Json list = Json::array();
+    for (const FieldError& e : errors) list.push_back({{"field", e.field}, {"message", e.message}});
+    return dump(list, indent);
+}
+
+std::string params_schema_json(int indent) {
+    const Settings defaults;
+    Json schema = {{"$schema", "https://json-schema.org/draft/2020-12/schema"},
+                   {"title", "MPS simulation parameters"},
+                   {"description", "See docs/parameters.md; ranges are checked by the server."}};
+    schema.update(object_schema());
+    for (const Field& f : fields()) {
+        const std::vector<std::string> parts = split(f.key, '.');
+        Json* at = &schema;
+        for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+            Json& properties = (*at)["properties"];
+            if (!properties.contains(parts[i])) properties[parts[i]] = object_schema();
+            at = &properties[parts[i]];
+        }
+        (*at)["properties"][parts.back()] = schema_of(f, defaults);
+    }
+    return dump(schema, indent);
+}
+
+std::vector<std::string> param_keys() {
+    std::vector<std::string> keys;
+    for (const Field& f : fields()) keys.push_back(f.key);
+    return keys;
+}
+
+}  // namespace mps::jobs

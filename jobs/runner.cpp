@@ -1,0 +1,192 @@
+// jobs/runner.cpp: see runner.hpp.
+#include "runner.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "frames.hpp"
+#include "params.hpp"
+#include "validation_data.hpp"
+
+namespace mps::jobs {
+namespace fs = std::filesystem;
+
+namespace {
+
+bool write_text(const fs::path& path, const std::string& text, std::string* error) {
+    const fs::path tmp = path.string() + ".tmp";
+    {
+        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+        out << text;
+        if (!out) {
+            *error = "cannot write " + tmp.string();
+            return false;
+        }
+    }
+    std::error_code ec;
+    fs::rename(tmp, path, ec);
+    if (ec) {
+        *error = "cannot rename " + tmp.string() + ": " + ec.message();
+        return false;
+    }
+    return true;
+}
+
+// Due times for one output stream: due(t) is true at the first step at or past each
+// multiple of the interval.
+class Schedule {
+public:
+    explicit Schedule(double interval) : interval_(interval) {}
+    bool due(double t) const { return interval_ > 0 && t >= next_ - 1e-9 * interval_; }
+    void advance(double t) {
+        while (next_ <= t + 1e-9 * interval_) next_ += interval_;
+    }
+
+private:
+    double interval_;
+    double next_ = 0;
+};
+
+}  // namespace
+
+RunOutcome run_to_folder(const Settings& settings, const Limits& limits,
+                         const std::string& dir, const RunHooks& hooks) {
+    RunOutcome out;
+    std::vector<FieldError> errors;
+    auto sim = Simulation::create(settings, limits, &errors);
+    if (!sim) {
+        out.bad_input = true;
+        out.errors = std::move(errors);
+        out.error = "invalid parameters";
+        return out;
+    }
+    const fs::path root(dir);
+    const fs::path frames_dir = root / "frames";
+    std::error_code ec;
+    fs::create_directories(frames_dir, ec);
+    if (ec) {
+        out.error = "cannot create " + frames_dir.string() + ": " + ec.message();
+        return out;
+    }
+    // A folder used before keeps no stale frames of an earlier run.
+    for (const auto& entry : fs::directory_iterator(frames_dir, ec)) {
+        const std::string ext = entry.path().extension().string();
+        if (ext == ".mpsf" || ext == ".vtp") fs::remove(entry.path(), ec);
+    }
+    if (!write_text(root / "params.json", settings_to_json(settings), &out.error)) return out;
+
+    StatsCsvWriter csv;
+    if (!csv.open((root / "stats.csv").string(), settings.output.gauges, &out.error))
+        return out;
+
+    RunResult& res = out.result;
+    res.particles = estimate_particles(settings);
+    const long nparticles = static_cast<long>(sim->particles().size());
+    std::vector<StatsRow> rows;
+    std::vector<std::pair<double, std::string>> pvd;
+    Schedule stats_due(settings.output.stats_interval);
+    Schedule frames_due(settings.output.frame_interval);
+    const auto t0 = std::chrono::steady_clock::now();
+    auto wall = [&] {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    };
+    double last_progress = -1;
+
+    auto record_stats = [&]() -> bool {
+        StatsRow row = sim->measure();
+        if (!csv.append(row)) {
+            out.error = csv.error();
+            return false;
+        }
+        rows.push_back(row);
+        if (hooks.on_stats) hooks.on_stats(row);
+        return true;
+    };
+    auto record_frame = [&]() -> bool {
+        const long k = static_cast<long>(pvd.size());
+        const double t = sim->time();
+        const fs::path mpsf = frames_dir / frame_file_name(k);
+        const fs::path vtp = frames_dir / vtp_file_name(k);
+        if (!write_mpsf(mpsf.string(), t, sim->particles(), &out.error)) return false;
+        if (!write_vtp(vtp.string(), t, sim->particles(), &out.error)) return false;
+        pvd.emplace_back(t, "frames/" + vtp_file_name(k));
+        if (!write_pvd((root / "frames.pvd").string(), pvd, &out.error)) return false;
+        if (hooks.on_frame) hooks.on_frame(k, t);
+        return true;
+    };
+    auto report = [&](bool force) {
+        if (!hooks.on_progress) return;
+        const double w = wall();
+        if (!force && w - last_progress < 0.2) return;
+        last_progress = w;
+        RunProgress p;
+        p.sim_time = sim->time();
+        p.end_time = settings.time.end;
+        p.fraction = std::min(1.0, p.sim_time / settings.time.end);
+        p.step = sim->step_count();
+        p.frames = static_cast<long>(pvd.size());
+        p.wall_s = w;
+        p.eta_s = p.fraction > 0 ? w * (1.0 - p.fraction) / p.fraction : 0.0;
+        hooks.on_progress(p);
+    };
+
+    double t_stats = -1, t_frame = -1;
+    auto outputs = [&]() -> bool {
+        const double t = sim->time();
+        if (stats_due.due(t)) {
+            if (!record_stats()) return false;
+            stats_due.advance(t);
+            t_stats = t;
+        }
+        if (frames_due.due(t)) {
+            if (!record_frame()) return false;
+            frames_due.advance(t);
+            t_frame = t;
+        }
+        return true;
+    };
+
+    if (!outputs()) return out;
+    report(true);
+    bool more = !sim->finished();
+    while (more) {
+        if (hooks.should_stop && hooks.should_stop()) {
+            res.cancelled = true;
+            break;
+        }
+        more = sim->step();
+        if (!outputs()) return out;
+        report(false);
+    }
+    // The final state is always in the statistics and, when frames are on, a frame.
+    if (t_stats != sim->time() && !record_stats()) return out;
+    if (settings.output.frame_interval > 0 && t_frame != sim->time() && !record_frame())
+        return out;
+    report(true);
+
+    const Stability& st = sim->stability();
+    res.stable = st.stable;
+    res.stable_until = st.stable ? sim->time() : st.stable_until;
+    res.instability_reason = st.reason;
+    res.sim_time = sim->time();
+    res.steps = sim->step_count();
+    res.wall_time_s = wall();
+    res.particle_steps_per_s =
+        res.wall_time_s > 0 ? double(nparticles) * res.steps / res.wall_time_s : 0.0;
+    res.frames = static_cast<long>(pvd.size());
+    res.limit_violations = sim->limit_violations();
+    res.max_courant = sim->max_courant();
+    double fs_sum = 0;
+    for (const StatsRow& r : rows) fs_sum += r.free_surface_count;
+    res.mean_free_surface_count = rows.empty() ? 0.0 : fs_sum / rows.size();
+    res.front_error = front_error(rows, settings);
+    res.lattice = sim->lattice();
+    res.profile = sim->profile();
+    if (!write_text(root / "result.json", result_to_json(res), &out.error)) return out;
+    out.ok = true;
+    return out;
+}
+
+}  // namespace mps::jobs

@@ -1,0 +1,47 @@
+// jobs/runner.hpp: runs one simulation into a folder and writes its outputs (jobs
+// layer: files only; callers add the terminal, the queue or the database through hooks).
+//
+// The folder receives (service.md): params.json, stats.csv (a row every
+// output.stats_interval, the first at t = 0), frames/NNNNN.mpsf and frames/NNNNN.vtp (a
+// frame every output.frame_interval), frames.pvd (rewritten after every frame, so a run
+// that is still going can be opened in ParaView) and, at the end, result.json. Stats
+// and frames are taken at the first step at or past each interval's time and carry that
+// step's exact time; the final state is always recorded.
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include "run_result.hpp"
+#include "simulation.hpp"
+
+namespace mps::jobs {
+
+struct RunProgress {
+    double sim_time = 0, end_time = 0;
+    double fraction = 0;  // sim_time / end_time
+    long step = 0;
+    long frames = 0;
+    double wall_s = 0;
+    double eta_s = 0;     // wall seconds left, from the pace so far
+};
+
+struct RunHooks {
+    std::function<void(const RunProgress&)> on_progress;  // about 5 times a wall second
+    std::function<void(const StatsRow&)> on_stats;        // every stats row, as written
+    std::function<void(long k, double t)> on_frame;       // after frame k's files exist
+    std::function<bool()> should_stop;                    // polled every step: cancel
+};
+
+struct RunOutcome {
+    bool ok = false;         // false: bad settings or an I/O error (error says which)
+    bool bad_input = false;  // the settings were rejected (errors names the fields)
+    std::vector<FieldError> errors;
+    std::string error;
+    RunResult result;
+};
+
+RunOutcome run_to_folder(const Settings& settings, const Limits& limits,
+                         const std::string& dir, const RunHooks& hooks = {});
+
+}  // namespace mps::jobs

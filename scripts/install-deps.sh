@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Installs every build and test dependency from Debian's packages (Debian 12, as root).
+# Usage: scripts/install-deps.sh [--browser]   (--browser adds chromium for the viewer tests)
+set -euo pipefail
+PKGS=(libeigen3-dev libsuitesparse-dev libcpp-httplib-dev nlohmann-json3-dev
+      libsqlite3-dev catch2 cmake g++ pkg-config make)
+if [[ "${1:-}" == "--browser" ]]; then PKGS+=(chromium nodejs npm); fi
+missing=()
+for p in "${PKGS[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  SUDO=""; [[ $(id -u) -ne 0 ]] && SUDO="sudo"
+  $SUDO apt-get update
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y --no-install-recommends "${missing[@]}"
+fi

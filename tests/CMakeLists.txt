@@ -1,0 +1,13 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+add_executable(mps_tests
+  test_main.cpp
+  test_kernels.cpp
+  test_frames.cpp
+  test_params.cpp
+)
+target_link_libraries(mps_tests PRIVATE mps_jobs Catch2::Catch2)
+target_compile_definitions(mps_tests PRIVATE
+  MPS_VALIDATION_DIR="${CMAKE_SOURCE_DIR}/tests/data"
+  MPS_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+catch_discover_tests(mps_tests)
