@@ -23,6 +23,7 @@
 
 #include "kernels/kernels.hpp"
 #include "neighbors/neighbor_grid.hpp"
+#include "operators.hpp"
 #include "pressure/pressure_solver.hpp"
 
 namespace mps {
@@ -202,6 +203,7 @@ struct Simulation::Impl {
     long water_count = 0;
     double escape_ceiling = 0;
 
+    Stencil stencil(double re) const { return Stencil{P.x, P.z, grid, *kernel, re}; }
     bool init(std::vector<FieldError>* errors);
     double choose_time_step();
     void refresh_neighbours();
@@ -211,6 +213,7 @@ struct Simulation::Impl {
     void assemble(double dt);
     void solve_pressure();
     void correct(double dt);
+    void keep_inside_walls();
     void check_stability(double t_before);
     void mark_unstable(double t_before, const std::string& why);
     double mechanical_energy() const;
@@ -224,6 +227,9 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
         return false;
     }
     threads = s.threads > 0 ? s.threads : std::max(1, omp_get_num_procs());
+    // Below a few thousand particles a step's loops are too short to pay for the threads'
+    // synchronisation (measured: docs/performance.md).
+    if (P.size() < 3000) threads = 1;
     d = s.dimension;
     l0 = s.particle_spacing;
     re_n = s.mps.radius_number_density * l0;
@@ -338,7 +344,7 @@ void Simulation::Impl::predict(double dt) {
     const long n = static_cast<long>(P.size());
     const bool viscous = s.turbulence.model != TurbulenceModel::None;
     const double g = s.fluid.gravity;
-    const std::vector<int>& nb = grid.index();
+    const Stencil lap = stencil(re_l);
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         u_star[i] = P.u[i];
@@ -347,21 +353,18 @@ void Simulation::Impl::predict(double dt) {
         double lx = 0, lz = 0;
         if (viscous) {
             const double nui = P.nu[i] + P.nu_t[i];
-            for (int k = grid.begin(i); k < grid.end(i); ++k) {
-                const int j = nb[k];
-                const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
-                const double r = std::sqrt(dx * dx + dz * dz);
-                if (r >= re_l) continue;
-                const double wij = kernel->w(r, re_l);
+            for_each_neighbour(lap, i, [&](int j, double, double, double r2) {
+                const double wij = kernel->w(std::sqrt(r2), re_l);
                 double nuij = nui;
                 if (is_fluid(P.kind[j])) {
                     const double nuj = P.nu[j] + P.nu_t[j];
-                    nuij = P.kind[j] == P.kind[i] ? 0.5 * (nui + nuj)
-                                                  : (nui + nuj > 0 ? 2 * nui * nuj / (nui + nuj) : 0);
+                    nuij = P.kind[j] == P.kind[i]
+                               ? 0.5 * (nui + nuj)
+                               : (nui + nuj > 0 ? 2 * nui * nuj / (nui + nuj) : 0);
                 }
                 lx += nuij * (P.u[j] - P.u[i]) * wij;
                 lz += nuij * (P.w[j] - P.w[i]) * wij;
-            }
+            });
         }
         u_star[i] = P.u[i] + dt * lap_coef * lx;
         w_star[i] = P.w[i] + dt * (lap_coef * lz - g);
@@ -384,27 +387,24 @@ void Simulation::Impl::collide(double dt) {
     const double rc = s.mps.collision_distance * l0;
     if (rc <= 0) return;
     const double e = s.mps.restitution;
-    const std::vector<int>& nb = grid.index();
+    const Stencil near = stencil(rc);
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         u_star[i] = P.u[i];
         w_star[i] = P.w[i];
         if (!is_fluid(P.kind[i]) || !active[i]) continue;
         const double mi = P.rho[i];
-        for (int k = grid.begin(i); k < grid.end(i); ++k) {
-            const int j = nb[k];
-            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
-            const double r2 = dx * dx + dz * dz;
-            if (r2 >= rc * rc || r2 <= 0) continue;
+        for_each_neighbour(near, i, [&](int j, double dx, double dz, double r2) {
+            if (r2 <= 0) return;
             const double r = std::sqrt(r2);
             const double ex = dx / r, ez = dz / r;
             const double approach = (P.u[i] - P.u[j]) * ex + (P.w[i] - P.w[j]) * ez;
-            if (approach <= 0) continue;
+            if (approach <= 0) return;
             const double mj = is_fluid(P.kind[j]) ? P.rho[j] : mi;
             const double impulse = (1.0 + e) * mj / (mi + mj) * approach;
             u_star[i] -= impulse * ex;
             w_star[i] -= impulse * ez;
-        }
+        });
     }
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (long i = 0; i < n; ++i) {
@@ -423,7 +423,7 @@ void Simulation::Impl::number_density() {
     const long n = static_cast<long>(P.size());
     const double n0 = lat.n0_number_density;
     const double beta = s.mps.surface_threshold;
-    const std::vector<int>& nb = grid.index();
+    const Stencil nd = stencil(re_n);
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         P.flags[i] &= static_cast<std::uint8_t>(~kFreeSurface);
@@ -433,15 +433,11 @@ void Simulation::Impl::number_density() {
             continue;
         }
         double ni = 0, n_water = 0;
-        for (int k = grid.begin(i); k < grid.end(i); ++k) {
-            const int j = nb[k];
-            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
-            const double r = std::sqrt(dx * dx + dz * dz);
-            if (r >= re_n) continue;
-            const double wij = kernel->w(r, re_n);
+        for_each_neighbour(nd, i, [&](int j, double, double, double r2) {
+            const double wij = kernel->w(std::sqrt(r2), re_n);
             ni += wij;
             if (P.kind[j] != Kind::Air) n_water += wij;
-        }
+        });
         P.n[i] = ni;
         dirichlet[i] = ni < beta * n0;
         const bool surface = P.kind[i] == Kind::Water ? n_water < beta * n0 : dirichlet[i];
@@ -530,30 +526,27 @@ void Simulation::Impl::solve_pressure() {
 void Simulation::Impl::correct(double dt) {
     const long n = static_cast<long>(P.size());
     const double coef = d / lat.n0_gradient;
-    const std::vector<int>& nb = grid.index();
+    const Stencil grad = stencil(re_g);
+    auto solid_or_fluid = [&](int j) { return P.kind[j] != Kind::Dummy && active[j] != 0; };
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         ax[i] = az[i] = 0;
         if (!is_fluid(P.kind[i]) || !active[i]) continue;
         double pmin = P.p[i];
-        for (int k = grid.begin(i); k < grid.end(i); ++k) {
-            const int j = nb[k];
-            if (P.kind[j] == Kind::Dummy || !active[j]) continue;
-            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
-            if (dx * dx + dz * dz < re_g * re_g) pmin = std::min(pmin, P.p[j]);
-        }
+        for_each_neighbour(
+            grad, i, [&](int j, double, double, double) { pmin = std::min(pmin, P.p[j]); },
+            solid_or_fluid);
         double gx = 0, gz = 0;
-        for (int k = grid.begin(i); k < grid.end(i); ++k) {
-            const int j = nb[k];
-            if (P.kind[j] == Kind::Dummy || !active[j]) continue;
-            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
-            const double r2 = dx * dx + dz * dz;
-            if (r2 >= re_g * re_g || r2 <= 0) continue;
-            const double wij = kernel->w(std::sqrt(r2), re_g);
-            const double f = (P.p[j] - pmin) / r2 * wij * 2.0 / (P.rho[i] + P.rho[j]);
-            gx += f * dx;
-            gz += f * dz;
-        }
+        for_each_neighbour(
+            grad, i,
+            [&](int j, double dx, double dz, double r2) {
+                if (r2 <= 0) return;
+                const double wij = kernel->w(std::sqrt(r2), re_g);
+                const double f = (P.p[j] - pmin) / r2 * wij * 2.0 / (P.rho[i] + P.rho[j]);
+                gx += f * dx;
+                gz += f * dz;
+            },
+            solid_or_fluid);
         ax[i] = -coef * gx;
         az[i] = -coef * gz;
     }
@@ -564,6 +557,33 @@ void Simulation::Impl::correct(double dt) {
         P.w[i] += dt * az[i];
         P.x[i] += dt * dt * ax[i];
         P.z[i] += dt * dt * az[i];
+    }
+}
+
+// The walls' planes (x = 0 and x = tank_length below the walls' top, z = 0) bound the
+// particle centres: a fluid particle that crossed one is put back on it and its normal
+// velocity reflected with the restitution coefficient. Where the wall particles near the
+// surface carry p = 0 nothing else stops a fast splash from entering the wall.
+void Simulation::Impl::keep_inside_walls() {
+    const long n = static_cast<long>(P.size());
+    const double xmax = s.geometry.tank_length, ztop = s.geometry.tank_height;
+    const double e = s.mps.restitution;
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        if (!is_fluid(P.kind[i]) || !active[i]) continue;
+        if (P.z[i] < 0 && P.x[i] > 0 && P.x[i] < xmax) {
+            P.z[i] = 0;
+            if (P.w[i] < 0) P.w[i] = -e * P.w[i];
+        }
+        if (P.z[i] < ztop) {
+            if (P.x[i] < 0 && P.x[i] > -0.5 * l0) {
+                P.x[i] = 0;
+                if (P.u[i] < 0) P.u[i] = -e * P.u[i];
+            } else if (P.x[i] > xmax && P.x[i] < xmax + 0.5 * l0) {
+                P.x[i] = xmax;
+                if (P.u[i] > 0) P.u[i] = -e * P.u[i];
+            }
+        }
     }
 }
 
@@ -640,7 +660,11 @@ bool Simulation::Impl::step() {
     { StageTimer timer(prof.number_density); number_density(); }
     { StageTimer timer(prof.assemble); assemble(dt); }
     { StageTimer timer(prof.solve); solve_pressure(); }
-    { StageTimer timer(prof.correct); correct(dt); }
+    {
+        StageTimer timer(prof.correct);
+        correct(dt);
+        keep_inside_walls();
+    }
     t += dt;
     dt_last = dt;
     ++steps;

@@ -19,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "frames.hpp"
 #include "kernels/kernels.hpp"
 #include "simulation.hpp"
 
@@ -890,6 +891,441 @@ std::vector<std::string> param_keys() {
     std::vector<std::string> keys;
     for (const Field& f : fields()) keys.push_back(f.key);
     return keys;
+}
+
+}  // namespace mps::jobs
+
+// ---- The job service's JSON (see params.hpp) ---------------------------------------
+namespace mps::jobs {
+namespace {
+
+Json optional_text(const std::optional<std::string>& s) { return s ? Json(*s) : Json(nullptr); }
+
+// A JSON text this program wrote (params, result), embedded as a value; null if absent
+// or unreadable.
+Json embedded(const std::optional<std::string>& text) {
+    if (!text) return nullptr;
+    Json j = Json::parse(*text, nullptr, /*allow_exceptions=*/false);
+    return j.is_discarded() ? Json(nullptr) : j;
+}
+
+Json job_object(const JobRecord& job) {
+    const std::string self = "/api/jobs/" + job.id;
+    Json j = Json::object();
+    j["id"] = job.id;
+    j["status"] = job.status;
+    j["created_at"] = job.created_at;
+    j["started_at"] = optional_text(job.started_at);
+    j["finished_at"] = optional_text(job.finished_at);
+    j["progress"] = finite_or_null(job.progress);
+    j["sim_time"] = finite_or_null(job.sim_time);
+    j["step"] = job.step;
+    j["eta_s"] = job.eta_s ? finite_or_null(*job.eta_s) : Json(nullptr);
+    j["params"] = embedded(job.params_json);
+    j["result"] = embedded(job.result_json);
+    j["error"] = optional_text(job.error);
+    j["study"] = optional_text(job.study_id);
+    j["links"] = {{"self", self},
+                  {"stats", self + "/stats"},
+                  {"stats_csv", self + "/stats?format=csv"},
+                  {"frames", self + "/frames"},
+                  {"archive", self + "/archive"},
+                  {"cancel", self + "/cancel"}};
+    if (job.study_id) j["links"]["study"] = "/api/studies/" + *job.study_id;
+    return j;
+}
+
+}  // namespace
+
+std::string job_to_json(const JobRecord& job, int indent) { return dump(job_object(job), indent); }
+
+std::string job_page_to_json(const JobPage& page, int indent) {
+    Json list = Json::array();
+    for (const JobRecord& job : page.jobs) list.push_back(job_object(job));
+    return dump({{"jobs", list}, {"next", optional_text(page.next)}}, indent);
+}
+
+std::string health_to_json(const HealthInfo& h, int indent) {
+    return dump({{"status", h.status},
+                 {"queued", h.queued},
+                 {"running", h.running},
+                 {"workers", h.workers},
+                 {"version", h.version}},
+                indent);
+}
+
+std::string problem_to_json(int status, const std::string& title, const std::string& detail,
+                            const std::vector<FieldError>& errors, int indent) {
+    Json j = {{"type", "about:blank"}, {"title", title}, {"status", status}, {"detail", detail}};
+    if (!errors.empty()) {
+        Json list = Json::array();
+        for (const FieldError& e : errors)
+            list.push_back({{"field", e.field}, {"message", e.message}});
+        j["errors"] = list;
+    }
+    return dump(j, indent);
+}
+
+std::string stats_to_json(const StatsTable& table, int indent) {
+    const std::vector<std::string> names = stats_column_names(table.gauges);
+    std::vector<Json> columns(names.size(), Json::array());
+    for (const StatsRow& r : table.rows) {
+        const double fixed[] = {r.t,
+                                double(r.step),
+                                r.dt,
+                                double(r.free_surface_count),
+                                r.front_x,
+                                r.column_height,
+                                r.kinetic_energy,
+                                r.potential_energy,
+                                r.max_pressure,
+                                r.max_speed,
+                                double(r.escaped),
+                                double(r.solver_iterations),
+                                r.solver_residual};
+        std::size_t c = 0;
+        for (double v : fixed) {
+            if (c < columns.size()) columns[c].push_back(finite_or_null(v));
+            ++c;
+        }
+        for (std::size_t g = 0; g < table.gauges.size() && c < columns.size(); ++g, ++c)
+            columns[c].push_back(g < r.gauges.size() ? finite_or_null(r.gauges[g]) : Json(nullptr));
+    }
+    Json out = Json::object();
+    for (std::size_t c = 0; c < names.size(); ++c) out[names[c]] = std::move(columns[c]);
+    return dump({{"count", table.rows.size()}, {"columns", out}}, indent);
+}
+
+std::string frames_to_json(const FrameListing& f, int indent) {
+    Json times = Json::array();
+    for (double t : f.times) times.push_back(finite_or_null(t));
+    Json bounds = nullptr;
+    if (f.bounds)
+        bounds = {{"xmin", f.bounds->xmin}, {"xmax", f.bounds->xmax},
+                  {"zmin", f.bounds->zmin}, {"zmax", f.bounds->zmax}};
+    Json fields = Json::array();
+    const std::pair<const char*, const char*> layout[] = {
+        {"x", "f32"}, {"z", "f32"}, {"u", "f32"}, {"w", "f32"},
+        {"pressure", "f32"}, {"kind", "u8"}, {"flags", "u8"}};
+    for (const auto& [name, type] : layout) fields.push_back({{"name", name}, {"type", type}});
+    return dump({{"count", f.times.size()},
+                 {"times", times},
+                 {"particles", f.particles},
+                 {"bounds", bounds},
+                 {"fields", fields},
+                 {"format", "mpsf"},
+                 {"version", kMpsfVersion}},
+                indent);
+}
+
+StudyRequest parse_study(const std::string& json_text, const Limits& limits,
+                         std::size_t max_cases) {
+    StudyRequest r;
+    std::string syntax;
+    const std::optional<Document> doc = parse_document(json_text, &syntax);
+    if (!doc) {
+        r.errors.push_back({"", syntax});
+        r.syntax_error = true;
+        return r;
+    }
+    const Json& body = doc->value;
+    if (!body.is_object()) {
+        r.errors.push_back({"", "a study must be a JSON object {\"base\": ..., \"vary\": ...}, got " +
+                                    describe(body)});
+        return r;
+    }
+    for (const std::string& key : doc->duplicate_keys)
+        r.errors.push_back({key, "given more than once"});
+    for (const auto& item : body.items())
+        if (item.key() != "base" && item.key() != "vary")
+            r.errors.push_back({item.key(), "unknown key (a study is {\"base\": {...}, \"vary\": {...}})"});
+
+    const Json base = body.contains("base") ? body["base"] : Json::object();
+    r.base_json = dump(base, -1);
+    if (!base.is_object()) {
+        r.errors.push_back({"base", "must be a job object (params, or {preset, params}), got " +
+                                        describe(base)});
+    } else {
+        for (FieldError e : parse_job(r.base_json, limits).errors) {
+            e.field = e.field.empty() ? "base" : "base." + e.field;
+            r.errors.push_back(std::move(e));
+        }
+    }
+
+    const std::vector<std::string> known = param_keys();
+    std::vector<std::vector<Json>> values;
+    if (!body.contains("vary") || !body["vary"].is_object() || body["vary"].empty()) {
+        r.errors.push_back({"vary", "must be an object of at least one \"dotted.key\": [values]"
+                                    + std::string(body.contains("vary") ? ", got " + describe(body["vary"]) : "")});
+    } else {
+        const Json& vary = body["vary"];
+        r.vary_json = dump(vary, -1);
+        for (const auto& item : vary.items()) {
+            const std::string field = "vary." + item.key();
+            if (std::find(known.begin(), known.end(), item.key()) == known.end()) {
+                r.errors.push_back({field, unknown_key_message(item.key(), false)});
+            } else if (!item.value().is_array() || item.value().empty()) {
+                r.errors.push_back({field, "must be a non-empty array of values, got " + describe(item.value())});
+            } else {
+                r.keys.push_back(item.key());
+                values.emplace_back(item.value().begin(), item.value().end());
+            }
+        }
+    }
+    if (!r.ok()) return r;
+
+    std::size_t count = 1;
+    for (const auto& v : values) count *= v.size();
+    if (count > max_cases) {
+        r.errors.push_back({"vary", "too many combinations: " + std::to_string(count) +
+                                        " is beyond the limit of " + std::to_string(max_cases)});
+        return r;
+    }
+    std::set<std::pair<std::string, std::string>> seen;  // (field, message) reported
+    for (std::size_t index = 0; index < count; ++index) {
+        StudyCase c;
+        std::vector<std::string> overrides;
+        std::string label;
+        std::size_t rest = index;
+        std::vector<std::size_t> pick(values.size());
+        for (std::size_t k = values.size(); k-- > 0;) {
+            pick[k] = rest % values[k].size();
+            rest /= values[k].size();
+        }
+        for (std::size_t k = 0; k < values.size(); ++k) {
+            const std::string text = dump(values[k][pick[k]], -1);
+            c.values.push_back(text);
+            overrides.push_back(r.keys[k] + "=" + text);
+            label += (k ? ", " : "") + r.keys[k] + " = " + text;
+        }
+        ParseResult p = resolve_cli(CliSource::JsonText, r.base_json, overrides, limits);
+        for (const FieldError& e : p.errors) {
+            const auto key = std::find(r.keys.begin(), r.keys.end(), e.field);
+            FieldError out = key != r.keys.end()
+                                 ? FieldError{"vary." + e.field + "[" + std::to_string(pick[key - r.keys.begin()]) + "]",
+                                              e.message}
+                                 : FieldError{"base." + e.field, e.message + " (with " + label + ")"};
+            if (seen.insert({out.field, e.message}).second) r.errors.push_back(std::move(out));
+        }
+        c.settings = p.settings;
+        r.cases.push_back(std::move(c));
+    }
+    if (!r.ok()) r.cases.clear();
+    return r;
+}
+
+std::string study_to_json(const StudyRecord& study, const std::vector<JobRecord>& jobs,
+                          int indent) {
+    Json vary = Json::parse(study.vary_json, nullptr, false);
+    if (!vary.is_object()) vary = Json::object();
+    std::vector<std::string> keys;
+    std::vector<Json> values;
+    for (const auto& item : vary.items()) {
+        keys.push_back(item.key());
+        values.push_back(item.value().is_array() ? item.value() : Json::array());
+    }
+    // The values of combination `index`, the last key changing fastest.
+    auto pick = [&](std::size_t index) {
+        std::vector<std::size_t> out(keys.size());
+        for (std::size_t k = keys.size(); k-- > 0;) {
+            const std::size_t n = std::max<std::size_t>(1, values[k].size());
+            out[k] = index % n;
+            index /= n;
+        }
+        return out;
+    };
+    Json counts = {{"queued", 0}, {"running", 0}, {"succeeded", 0}, {"failed", 0}, {"cancelled", 0}};
+    Json runs = Json::array(), job_list = Json::array();
+    auto result_of = [](const JobRecord& j, const char* key) {
+        const Json r = embedded(j.result_json);
+        return r.is_object() && r.contains(key) ? r[key] : Json(nullptr);
+    };
+    for (const JobRecord& j : jobs) {
+        if (counts.contains(j.status)) counts[j.status] = counts[j.status].get<int>() + 1;
+        Json row = {{"job_id", j.id}, {"status", j.status}};
+        Json vals = Json::object();
+        if (j.study_index >= 0) {
+            const auto p = pick(static_cast<std::size_t>(j.study_index));
+            for (std::size_t k = 0; k < keys.size(); ++k)
+                vals[keys[k]] = p[k] < values[k].size() ? values[k][p[k]] : Json(nullptr);
+        }
+        row["values"] = vals;
+        for (const char* key : {"stable", "stable_until", "instability_reason",
+                                "mean_free_surface_count", "front_error"})
+            row[key] = result_of(j, key);
+        row["error"] = optional_text(j.error);
+        runs.push_back(row);
+        job_list.push_back(job_object(j));
+    }
+    Json table = nullptr;
+    if (keys.size() == 1 || keys.size() == 2) {
+        const std::size_t nrows = values[0].size();
+        const std::size_t ncols = keys.size() == 2 ? values[1].size() : 1;
+        Json cells = Json::array();
+        for (std::size_t r = 0; r < nrows; ++r) {
+            Json line = Json::array();
+            for (std::size_t c = 0; c < ncols; ++c) line.push_back(nullptr);
+            cells.push_back(line);
+        }
+        for (const JobRecord& j : jobs) {
+            if (j.study_index < 0) continue;
+            const auto p = pick(static_cast<std::size_t>(j.study_index));
+            const std::size_t r = p[0], c = keys.size() == 2 ? p[1] : 0;
+            if (r >= nrows || c >= ncols) continue;
+            cells[r][c] = {{"job_id", j.id},
+                           {"status", j.status},
+                           {"stable", result_of(j, "stable")},
+                           {"stable_until", result_of(j, "stable_until")}};
+        }
+        table = {{"rows_key", keys[0]},
+                 {"columns_key", keys.size() == 2 ? Json(keys[1]) : Json(nullptr)},
+                 {"rows", values[0]},
+                 {"columns", keys.size() == 2 ? values[1] : Json::array()},
+                 {"cells", cells}};
+    }
+    Json base = Json::parse(study.base_json, nullptr, false);
+    return dump({{"id", study.id},
+                 {"created_at", study.created_at},
+                 {"base", base.is_discarded() ? Json(nullptr) : base},
+                 {"vary", vary},
+                 {"counts", counts},
+                 {"table", table},
+                 {"runs", runs},
+                 {"jobs", job_list},
+                 {"links", {{"self", "/api/studies/" + study.id}}}},
+                indent);
+}
+
+}  // namespace mps::jobs
+
+namespace mps::jobs {
+namespace {
+
+// The paths of the API; schemas and the params schema are added by openapi_json.
+const char* const kOpenApiPaths = R"json({
+  "/api/health": {"get": {"summary": "Service status", "responses": {
+    "200": {"description": "status, queue counts, workers, version",
+            "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Health"}}}}}}},
+  "/api/presets": {"get": {"summary": "The parameter presets", "responses": {
+    "200": {"description": "[{name, description, params}]", "content": {"application/json": {}}}}}},
+  "/api/openapi.json": {"get": {"summary": "This document", "responses": {"200": {"description": "OpenAPI 3"}}}},
+  "/api/jobs": {
+    "post": {"summary": "Queue a simulation", "security": [{"bearer": []}, {}],
+      "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/JobRequest"}}}},
+      "responses": {
+        "201": {"description": "queued; Location: /api/jobs/{id}", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Job"}}}},
+        "400": {"$ref": "#/components/responses/Problem"}, "401": {"$ref": "#/components/responses/Problem"},
+        "413": {"$ref": "#/components/responses/Problem"}, "415": {"$ref": "#/components/responses/Problem"},
+        "422": {"$ref": "#/components/responses/Problem"},
+        "503": {"description": "queue full; Retry-After gives seconds", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}}}},
+    "get": {"summary": "List jobs, newest first",
+      "parameters": [
+        {"name": "status", "in": "query", "schema": {"type": "string", "enum": ["queued", "running", "succeeded", "failed", "cancelled"]}},
+        {"name": "limit", "in": "query", "schema": {"type": "integer", "minimum": 1, "maximum": 200, "default": 50}},
+        {"name": "cursor", "in": "query", "description": "the next of the previous page", "schema": {"type": "string"}}],
+      "responses": {"200": {"description": "{jobs, next}", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/JobPage"}}}},
+                    "422": {"$ref": "#/components/responses/Problem"}}}},
+  "/api/jobs/{id}": {
+    "parameters": [{"$ref": "#/components/parameters/id"}],
+    "get": {"summary": "A job", "responses": {
+      "200": {"description": "the job", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Job"}}}},
+      "404": {"$ref": "#/components/responses/Problem"}}},
+    "delete": {"summary": "Delete a job and its files (cancels it first when running)", "security": [{"bearer": []}, {}],
+      "responses": {"204": {"description": "gone"}, "401": {"$ref": "#/components/responses/Problem"}, "404": {"$ref": "#/components/responses/Problem"}}}},
+  "/api/jobs/{id}/cancel": {
+    "parameters": [{"$ref": "#/components/parameters/id"}],
+    "post": {"summary": "Cancel a queued or running job", "security": [{"bearer": []}, {}], "responses": {
+      "200": {"description": "the job, status cancelled", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Job"}}}},
+      "401": {"$ref": "#/components/responses/Problem"}, "404": {"$ref": "#/components/responses/Problem"},
+      "409": {"$ref": "#/components/responses/Problem"}}}},
+  "/api/jobs/{id}/stats": {
+    "parameters": [{"$ref": "#/components/parameters/id"},
+                   {"name": "format", "in": "query", "schema": {"type": "string", "enum": ["json", "csv"], "default": "json"}}],
+    "get": {"summary": "Surface statistics (also while running)", "responses": {
+      "200": {"description": "{count, columns: {t: [...], ...}} or text/csv", "content": {"application/json": {}, "text/csv": {}}},
+      "404": {"$ref": "#/components/responses/Problem"}}}},
+  "/api/jobs/{id}/frames": {
+    "parameters": [{"$ref": "#/components/parameters/id"}],
+    "get": {"summary": "The frames written so far", "responses": {
+      "200": {"description": "{count, times, particles, bounds, fields, format, version}", "content": {"application/json": {}}},
+      "404": {"$ref": "#/components/responses/Problem"}}}},
+  "/api/jobs/{id}/frames/{k}": {
+    "parameters": [{"$ref": "#/components/parameters/id"}, {"$ref": "#/components/parameters/k"}],
+    "get": {"summary": "Frame k as .mpsf (service.md layout)", "responses": {
+      "200": {"description": "MPSF v1 bytes", "content": {"application/octet-stream": {}}},
+      "404": {"$ref": "#/components/responses/Problem"}}}},
+  "/api/jobs/{id}/frames/{k}.vtp": {
+    "parameters": [{"$ref": "#/components/parameters/id"}, {"$ref": "#/components/parameters/k"}],
+    "get": {"summary": "Frame k as VTK XML PolyData", "responses": {
+      "200": {"description": "VTK XML", "content": {"application/xml": {}}},
+      "404": {"$ref": "#/components/responses/Problem"}}}},
+  "/api/jobs/{id}/archive": {
+    "parameters": [{"$ref": "#/components/parameters/id"}],
+    "get": {"summary": "ustar archive of params.json, result.json, stats.csv, frames.pvd, frames/*.vtp", "responses": {
+      "200": {"description": "tar, entries under {id}/", "content": {"application/x-tar": {}}},
+      "404": {"$ref": "#/components/responses/Problem"}}}},
+  "/api/studies": {
+    "post": {"summary": "Queue one job per combination of the varied keys", "security": [{"bearer": []}, {}],
+      "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/StudyRequest"}}}},
+      "responses": {"201": {"description": "the study; Location: /api/studies/{id}", "content": {"application/json": {}}},
+        "400": {"$ref": "#/components/responses/Problem"}, "401": {"$ref": "#/components/responses/Problem"},
+        "413": {"$ref": "#/components/responses/Problem"}, "415": {"$ref": "#/components/responses/Problem"},
+        "422": {"$ref": "#/components/responses/Problem"}, "503": {"$ref": "#/components/responses/Problem"}}}},
+  "/api/studies/{id}": {
+    "parameters": [{"$ref": "#/components/parameters/id"}],
+    "get": {"summary": "A study: its jobs, runs and the rows x columns table", "responses": {
+      "200": {"description": "{id, base, vary, counts, table, runs, jobs}", "content": {"application/json": {}}},
+      "404": {"$ref": "#/components/responses/Problem"}}}}
+})json";
+
+const char* const kOpenApiComponents = R"json({
+  "securitySchemes": {"bearer": {"type": "http", "scheme": "bearer",
+    "description": "Required on POST and DELETE when the server has MPS_API_TOKEN set"}},
+  "parameters": {
+    "id": {"name": "id", "in": "path", "required": true, "schema": {"type": "string", "pattern": "^[A-Za-z0-9_-]{1,64}$"}},
+    "k": {"name": "k", "in": "path", "required": true, "schema": {"type": "integer", "minimum": 0}}},
+  "responses": {"Problem": {"description": "an error", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}}},
+  "schemas": {
+    "Problem": {"type": "object", "required": ["type", "title", "status"], "properties": {
+      "type": {"type": "string"}, "title": {"type": "string"}, "status": {"type": "integer"}, "detail": {"type": "string"},
+      "errors": {"type": "array", "items": {"type": "object", "properties": {"field": {"type": "string"}, "message": {"type": "string"}}}}}},
+    "Health": {"type": "object", "properties": {"status": {"type": "string"}, "queued": {"type": "integer"},
+      "running": {"type": "integer"}, "workers": {"type": "integer"}, "version": {"type": "string"}}},
+    "JobRequest": {"oneOf": [
+      {"type": "object", "additionalProperties": false, "properties": {"preset": {"type": "string"}, "params": {"$ref": "#/components/schemas/Params"}}},
+      {"$ref": "#/components/schemas/Params"}]},
+    "StudyRequest": {"type": "object", "additionalProperties": false, "required": ["vary"], "properties": {
+      "base": {"$ref": "#/components/schemas/JobRequest"},
+      "vary": {"type": "object", "description": "dotted parameter key -> array of values", "additionalProperties": {"type": "array", "minItems": 1}}}},
+    "Job": {"type": "object", "properties": {
+      "id": {"type": "string"}, "status": {"type": "string", "enum": ["queued", "running", "succeeded", "failed", "cancelled"]},
+      "created_at": {"type": "string", "format": "date-time"}, "started_at": {"type": "string", "format": "date-time", "nullable": true},
+      "finished_at": {"type": "string", "format": "date-time", "nullable": true},
+      "progress": {"type": "number", "minimum": 0, "maximum": 1}, "sim_time": {"type": "number"}, "step": {"type": "integer"},
+      "eta_s": {"type": "number", "nullable": true}, "params": {"$ref": "#/components/schemas/Params"},
+      "result": {"type": "object", "nullable": true, "description": "result.json: stable, stable_until, instability_reason, steps, particles, wall_time_s, particle_steps_per_s, ..."},
+      "error": {"type": "string", "nullable": true}, "study": {"type": "string", "nullable": true},
+      "links": {"type": "object", "additionalProperties": {"type": "string"}}}},
+    "JobPage": {"type": "object", "properties": {"jobs": {"type": "array", "items": {"$ref": "#/components/schemas/Job"}},
+      "next": {"type": "string", "nullable": true}}}
+  }
+})json";
+
+}  // namespace
+
+std::string openapi_json(const std::string& version, int indent) {
+    Json doc = {{"openapi", "3.0.3"},
+                {"info", {{"title", "MPS dam-break job service"},
+                          {"version", version},
+                          {"description", "Queue MPS simulations, poll them, download statistics "
+                                          "and frames. Errors are application/problem+json."}}},
+                {"servers", Json::array({{{"url", "/"}}})}};
+    doc["paths"] = Json::parse(kOpenApiPaths);
+    doc["components"] = Json::parse(kOpenApiComponents);
+    Json params = Json::parse(params_schema_json(-1));
+    params.erase("$schema");  // OpenAPI 3.0 schemas carry no $schema
+    doc["components"]["schemas"]["Params"] = params;
+    return dump(doc, indent);
 }
 
 }  // namespace mps::jobs

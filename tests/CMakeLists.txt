@@ -11,3 +11,8 @@ target_compile_definitions(mps_tests PRIVATE
   MPS_VALIDATION_DIR="${CMAKE_SOURCE_DIR}/tests/data"
   MPS_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 catch_discover_tests(mps_tests)
+
+# The job service's tests (store, queue, HTTP): their own executable, defined beside.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server_tests.cmake)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/server_tests.cmake)
+endif()

@@ -3,7 +3,6 @@
 #include "pressure_solver.hpp"
 
 #include <Eigen/CholmodSupport>
-#include <Eigen/IterativeLinearSolvers>
 #include <Eigen/Sparse>
 #include <cmath>
 
@@ -25,47 +24,103 @@ double relative_residual(const CsrMatrix& a, const Eigen::VectorXd& b,
     return (b - as_eigen(a) * x).norm() / nb;
 }
 
-// Conjugate gradients with a Jacobi preconditioner, started from the previous pressure.
+// Conjugate gradients with a Jacobi preconditioner, started from the previous pressure,
+// in one OpenMP parallel region: each iteration is two passes over the rows (the
+// matrix-vector product fused with its dot product, then the vector updates fused with
+// the next residual norms). Measured against Eigen's ConjugateGradient in
+// docs/performance.md; Eigen's IncompleteCholesky cost more per step to set up than it
+// saved in iterations on these matrices, which change every step.
 class CgSolver final : public PressureSolver {
 public:
-    explicit CgSolver(const SolverSettings& s) : settings_(s) {}
+    CgSolver(const SolverSettings& s, int threads) : settings_(s), threads_(threads) {}
     const char* name() const override { return "cg"; }
 
     SolveReport solve(const CsrMatrix& a, const std::vector<double>& b,
                       std::vector<double>& x) override {
-        SolveReport r;
-        if (a.rows == 0) { r.ok = true; return r; }
-        const auto A = as_eigen(a);
-        Eigen::Map<const Eigen::VectorXd> bv(b.data(), a.rows);
-        Eigen::Map<Eigen::VectorXd> xv(x.data(), a.rows);
-        cg_.setTolerance(settings_.tolerance);
-        cg_.setMaxIterations(settings_.max_iterations);
-        cg_.compute(A);
-        if (cg_.info() != Eigen::Success) {
-            r.message = "preconditioner failed";
-            return r;
+        SolveReport rep;
+        const int n = a.rows;
+        if (n == 0) { rep.ok = true; return rep; }
+        inv_diag_.resize(n); r_.resize(n); z_.resize(n); p_.resize(n); q_.resize(n);
+        const int* rs = a.row_start.data();
+        const int* col = a.col.data();
+        const double* val = a.val.data();
+        const double tol = settings_.tolerance;
+        const int max_it = settings_.max_iterations;
+        double bb = 0, rz = 0, rr = 0;
+        double pq = 0, rz_new = 0, rr_new = 0;  // shared: reduced inside the region
+        int it = 0;
+        bool bad_diagonal = false;
+        // Fewer than a few thousand unknowns: one thread beats the barriers' cost.
+        const int threads = n >= 4000 ? threads_ : 1;
+#pragma omp parallel num_threads(threads)
+        {
+            // r = b - A x, z = D^-1 r, p = z.
+#pragma omp for schedule(static) reduction(+ : bb, rz, rr) reduction(|| : bad_diagonal)
+            for (int i = 0; i < n; ++i) {
+                double ax = 0, d = 0;
+                for (int k = rs[i]; k < rs[i + 1]; ++k) {
+                    ax += val[k] * x[col[k]];
+                    if (col[k] == i) d = val[k];
+                }
+                bad_diagonal = bad_diagonal || !(d > 0);
+                inv_diag_[i] = d > 0 ? 1.0 / d : 1.0;
+                r_[i] = b[i] - ax;
+                z_[i] = inv_diag_[i] * r_[i];
+                p_[i] = z_[i];
+                bb += b[i] * b[i];
+                rz += r_[i] * z_[i];
+                rr += r_[i] * r_[i];
+            }
+            const double target2 = tol * tol * (bb > 0 ? bb : 1.0);
+            while (rr > target2 && it < max_it && std::isfinite(rr) && !bad_diagonal) {
+#pragma omp single
+                {
+                    pq = 0;
+                    rz_new = 0;
+                    rr_new = 0;
+                }
+#pragma omp for schedule(static) reduction(+ : pq)
+                for (int i = 0; i < n; ++i) {
+                    double s = 0;
+                    for (int k = rs[i]; k < rs[i + 1]; ++k) s += val[k] * p_[col[k]];
+                    q_[i] = s;
+                    pq += p_[i] * s;
+                }
+                const double alpha = rz / pq;
+#pragma omp for schedule(static) reduction(+ : rz_new, rr_new)
+                for (int i = 0; i < n; ++i) {
+                    x[i] += alpha * p_[i];
+                    r_[i] -= alpha * q_[i];
+                    z_[i] = inv_diag_[i] * r_[i];
+                    rz_new += r_[i] * z_[i];
+                    rr_new += r_[i] * r_[i];
+                }
+                const double beta = rz_new / rz;
+#pragma omp for schedule(static)
+                for (int i = 0; i < n; ++i) p_[i] = z_[i] + beta * p_[i];
+#pragma omp single
+                {
+                    rz = rz_new;
+                    rr = rr_new;
+                    ++it;
+                }
+            }
         }
-        Eigen::VectorXd guess = xv;
-        xv = cg_.solveWithGuess(bv, guess);
-        r.iterations = static_cast<int>(cg_.iterations());
-        r.residual = cg_.error();
-        r.ok = cg_.info() == Eigen::Success && std::isfinite(r.residual);
-        if (!r.ok)
-            r.message = "conjugate gradients did not converge (residual " +
-                        std::to_string(r.residual) + " after " +
-                        std::to_string(r.iterations) + " iterations)";
-        return r;
+        rep.iterations = it;
+        rep.residual = std::sqrt(rr / (bb > 0 ? bb : 1.0));
+        rep.ok = !bad_diagonal && std::isfinite(rr) && rr <= tol * tol * (bb > 0 ? bb : 1.0);
+        if (bad_diagonal) rep.message = "the matrix has a non-positive diagonal";
+        else if (!rep.ok)
+            rep.message = "conjugate gradients did not converge (residual " +
+                          std::to_string(rep.residual) + " after " + std::to_string(it) +
+                          " iterations)";
+        return rep;
     }
 
 private:
     SolverSettings settings_;
-    // Jacobi preconditioning: measured faster here than Eigen's IncompleteCholesky,
-    // whose factorisation each step costs more than the iterations it saves
-    // (docs/performance.md). Row-major with Lower|Upper lets Eigen run the
-    // matrix-vector products on every OpenMP thread.
-    Eigen::ConjugateGradient<RowMatrix, Eigen::Lower | Eigen::Upper,
-                             Eigen::DiagonalPreconditioner<double>>
-        cg_;
+    int threads_;
+    std::vector<double> inv_diag_, r_, z_, p_, q_;
 };
 
 // A direct solve: CHOLMOD's supernodal LL^T, the symbolic analysis redone each step
@@ -110,12 +165,12 @@ private:
 
 }  // namespace
 
-std::unique_ptr<PressureSolver> make_pressure_solver(const SolverSettings& s, int) {
+std::unique_ptr<PressureSolver> make_pressure_solver(const SolverSettings& s, int threads) {
     switch (s.kind) {
         case SolverKind::Cholmod: return std::make_unique<CholmodSolver>();
         case SolverKind::ConjugateGradient: break;
     }
-    return std::make_unique<CgSolver>(s);
+    return std::make_unique<CgSolver>(s, threads);
 }
 
 }  // namespace mps

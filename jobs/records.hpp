@@ -1,0 +1,70 @@
+// jobs/records.hpp: the job service's plain records (jobs layer; plain data, no JSON,
+// SQL or HTTP). The store reads and writes them, params.cpp turns them into JSON texts,
+// the server passes them between the two.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "simulation.hpp"
+
+namespace mps::jobs {
+
+// One job, as stored (service.md "Job object"). Timestamps are ISO 8601 UTC texts
+// ("2024-05-01T12:00:00.123Z"); an empty optional is JSON null.
+struct JobRecord {
+    long long seq = 0;        // insertion order: the list cursor, newest first
+    std::string id;           // 16 lowercase hex digits
+    std::string status;       // queued | running | succeeded | failed | cancelled
+    std::string created_at;
+    std::optional<std::string> started_at, finished_at;
+    double progress = 0;      // 0..1
+    double sim_time = 0;      // s
+    long step = 0;
+    std::optional<double> eta_s;
+    std::string params_json;  // the resolved params (settings_to_json)
+    std::optional<std::string> result_json;  // result.json once finished
+    std::optional<std::string> error;
+    std::optional<std::string> study_id;
+    int study_index = -1;     // the combination, in the study's order
+};
+
+// A page of GET /api/jobs: newest first; next is the cursor of the following page.
+struct JobPage {
+    std::vector<JobRecord> jobs;
+    std::optional<std::string> next;
+};
+
+// GET /api/health.
+struct HealthInfo {
+    std::string status = "ok";
+    long queued = 0, running = 0;
+    int workers = 0;
+    std::string version;
+};
+
+// GET /api/jobs/{id}/frames. Bounds are those of frame 0 (walls do not move), absent
+// before the first frame.
+struct FrameListing {
+    std::vector<double> times;  // of frames 0..count-1
+    struct Bounds { double xmin, xmax, zmin, zmax; };
+    std::optional<Bounds> bounds;
+    long particles = 0;
+};
+
+// A job's statistics rows, from the store.
+struct StatsTable {
+    std::vector<double> gauges;  // x of each eta@X column
+    std::vector<StatsRow> rows;
+};
+
+// A parameter sweep: the request as given and its combinations' jobs.
+struct StudyRecord {
+    std::string id;
+    std::string created_at;
+    std::string base_json;  // the "base" object of the request
+    std::string vary_json;  // the "vary" object of the request (key order kept)
+};
+
+}  // namespace mps::jobs
