@@ -25,6 +25,7 @@
 #include "neighbors/neighbor_grid.hpp"
 #include "operators.hpp"
 #include "pressure/pressure_solver.hpp"
+#include "turbulence/eddy_viscosity.hpp"
 
 namespace mps {
 namespace {
@@ -185,6 +186,10 @@ struct Simulation::Impl {
     bool grid_stale = true;
 
     std::vector<double> u_star, w_star, ax, az;  // scratch
+    std::vector<double> depth_top;               // per l0-wide column: water surface z
+    std::vector<double> st_ax, st_az;            // surface-tension acceleration
+    std::vector<double> rho_s;                   // density smoothed across the interface
+    bool two_phase = false;
     std::vector<std::uint8_t> dirichlet;
     std::vector<int> unknown;
     CsrMatrix A;
@@ -207,6 +212,9 @@ struct Simulation::Impl {
     bool init(std::vector<FieldError>* errors);
     double choose_time_step();
     void refresh_neighbours();
+    void eddy_viscosity();
+    void water_depth_columns();
+    void surface_tension();
     void predict(double dt);
     void collide(double dt);
     void number_density();
@@ -258,6 +266,8 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
         P.nu_t[i] = 0;
     }
     water_count = static_cast<long>(P.count(Kind::Water));
+    two_phase = P.count(Kind::Air) > 0;
+    rho_s = P.rho;
     escape_ceiling = 3.0 * s.geometry.tank_height + 10 * l0;
     solver = make_pressure_solver(s.solver, threads);
     energy0 = mechanical_energy();
@@ -303,6 +313,10 @@ double Simulation::Impl::choose_time_step() {
                            : s.time.courant * l0 / std::max(u_ref, 1e-3);
         if (umax > 0) dt = std::min(dt, s.time.courant * l0 / umax);
         if (numax > 0) dt = std::min(dt, s.time.viscous_number * l0 * l0 / numax);
+        // Capillary waves (Brackbill et al. 1992): dt < sqrt(rho_min l0^3 / (2 pi sigma)).
+        if (s.surface_tension.sigma > 0)
+            dt = std::min(dt, std::sqrt(s.fluid.water_density * l0 * l0 * l0 /
+                                        (2 * M_PI * s.surface_tension.sigma)));
         max_c = std::max(max_c, umax * dt / l0);
     }
     // Never step past time.end, and never end on a sliver of a step: the pressure source
@@ -334,6 +348,68 @@ void Simulation::Impl::refresh_neighbours() {
     x_built = P.x;
     z_built = P.z;
     grid_stale = false;
+}
+
+// Local water depth for the mixing length: the top of the highest water particle in each
+// column of width l0; a particle's H is the larger of its own column's and the adjacent
+// column nearer to it (a window of about 2 l0, method.md section 6).
+void Simulation::Impl::water_depth_columns() {
+    const long ncol = std::lround(s.geometry.tank_length / l0) + 1;
+    depth_top.assign(ncol, 0.0);
+    for (size_t i = 0; i < P.size(); ++i) {
+        if (P.kind[i] != Kind::Water || !active[i]) continue;
+        const long c = std::clamp<long>(static_cast<long>(std::floor(P.x[i] / l0)), 0, ncol - 1);
+        depth_top[c] = std::max(depth_top[c], P.z[i] + 0.5 * l0);
+    }
+}
+
+// Step 0: the eddy viscosity nu_t of every water particle (method.md section 6). The
+// velocity gradient is the MPS gradient over water and wall neighbours (walls at rest),
+// the same support as the single-phase free surface.
+void Simulation::Impl::eddy_viscosity() {
+    const TurbulenceModel model = s.turbulence.model;
+    const long n = static_cast<long>(P.size());
+    if (!needs_velocity_gradient(model)) {
+        const double value = model == TurbulenceModel::Constant ? s.turbulence.eddy_viscosity : 0.0;
+        for (long i = 0; i < n; ++i) P.nu_t[i] = P.kind[i] == Kind::Water ? value : 0.0;
+        return;
+    }
+    const bool mixing = model == TurbulenceModel::MixingLength;
+    if (mixing) water_depth_columns();
+    const long ncol = static_cast<long>(depth_top.size());
+    const double kappa = s.turbulence.kappa;
+    const double smag_length = s.turbulence.smagorinsky_cs * l0;
+    const double coef = d / lat.n0_gradient;
+    const Stencil grad = stencil(re_g);
+    auto not_air = [&](int j) { return P.kind[j] != Kind::Air; };
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        P.nu_t[i] = 0;
+        if (P.kind[i] != Kind::Water || !active[i]) continue;
+        VelocityGradient g;
+        for_each_neighbour(
+            grad, i,
+            [&](int j, double dx, double dz, double r2) {
+                if (r2 <= 0) return;
+                const double f = kernel->w(std::sqrt(r2), re_g) / r2;
+                const double du = P.u[j] - P.u[i], dw = P.w[j] - P.w[i];
+                g.du_dx += du * dx * f;
+                g.du_dz += du * dz * f;
+                g.dw_dx += dw * dx * f;
+                g.dw_dz += dw * dz * f;
+            },
+            not_air);
+        g.du_dx *= coef; g.du_dz *= coef; g.dw_dx *= coef; g.dw_dz *= coef;
+        double length = smag_length;
+        if (mixing) {
+            const long c = std::clamp<long>(static_cast<long>(std::floor(P.x[i] / l0)), 0, ncol - 1);
+            const double centre = (c + 0.5) * l0;
+            const long other = std::clamp<long>(P.x[i] < centre ? c - 1 : c + 1, 0, ncol - 1);
+            const double depth = std::max(depth_top[c], depth_top[other]);
+            length = mixing_length(P.z[i], depth, kappa);
+        }
+        P.nu_t[i] = length * length * strain_rate(g);
+    }
 }
 
 // Step 1: viscosity and gravity, explicit. The Laplacian of the velocity uses the
@@ -432,16 +508,86 @@ void Simulation::Impl::number_density() {
             dirichlet[i] = 1;
             continue;
         }
-        double ni = 0, n_water = 0;
+        double ni = 0, n_water = 0, rho_sum = 0, w_fluid = 0;
         for_each_neighbour(nd, i, [&](int j, double, double, double r2) {
             const double wij = kernel->w(std::sqrt(r2), re_n);
             ni += wij;
             if (P.kind[j] != Kind::Air) n_water += wij;
+            if (is_fluid(P.kind[j])) {
+                rho_sum += P.rho[j] * wij;
+                w_fluid += wij;
+            }
         });
+        // Two phases: the density seen by the pressure terms is smoothed over the fluid
+        // neighbours (Khayyer & Gotoh 2013), the particle itself weighted as n0, so the
+        // 1000 : 1.2 jump is spread over the kernel's width.
+        if (two_phase && is_fluid(P.kind[i]))
+            rho_s[i] = (P.rho[i] * n0 + rho_sum) / (n0 + w_fluid);
         P.n[i] = ni;
         dirichlet[i] = ni < beta * n0;
         const bool surface = P.kind[i] == Kind::Water ? n_water < beta * n0 : dirichlet[i];
         if (surface) P.flags[i] |= kFreeSurface;
+    }
+}
+
+// Step 3b: surface tension, the third term of the study's correction step:
+//   a_i = sigma k_i n_i delta_s / rho_i  on free-surface water particles,
+// delta_s = 1 / l0 (the surface spread over one particle layer, so that the force per unit
+// area of surface is sigma k, the Young-Laplace jump). The outward normal is the
+// normalised -sum_j (r_j - r_i)/r_ij w_ij over water neighbours; the curvature is
+// k_i = -div n, by the MPS divergence over the neighbours that have a normal, normalised
+// by their own weight sum (their support is a band, not a disc).
+void Simulation::Impl::surface_tension() {
+    const double sigma = s.surface_tension.sigma;
+    const long n = static_cast<long>(P.size());
+    st_ax.assign(n, 0.0);
+    st_az.assign(n, 0.0);
+    if (sigma <= 0) return;
+    const Stencil grad = stencil(re_g);
+    auto water = [&](int j) { return P.kind[j] == Kind::Water && active[j] != 0; };
+    std::vector<double> nx(n, 0.0), nz(n, 0.0);
+    std::vector<std::uint8_t> has_normal(n, 0);
+    const double n0 = lat.n0_gradient;
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        if (!water(i)) continue;
+        double mx = 0, mz = 0;
+        for_each_neighbour(
+            grad, i,
+            [&](int, double dx, double dz, double r2) {
+                if (r2 <= 0) return;
+                const double r = std::sqrt(r2);
+                const double f = kernel->w(r, re_g) / r;
+                mx += dx * f;
+                mz += dz * f;
+            },
+            water);
+        const double len = std::hypot(mx, mz);
+        if (len > 0.05 * n0) {  // a particle in the bulk has a balanced neighbourhood
+            nx[i] = -mx / len;
+            nz[i] = -mz / len;
+            has_normal[i] = 1;
+        }
+    }
+    auto normal = [&](int j) { return water(j) && has_normal[j]; };
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        if (!water(i) || !has_normal[i] || !(P.flags[i] & kFreeSurface)) continue;
+        double div = 0, wsum = 0;
+        for_each_neighbour(
+            grad, i,
+            [&](int j, double dx, double dz, double r2) {
+                if (r2 <= 0) return;
+                const double wij = kernel->w(std::sqrt(r2), re_g);
+                div += ((nx[j] - nx[i]) * dx + (nz[j] - nz[i]) * dz) / r2 * wij;
+                wsum += wij;
+            },
+            normal);
+        if (wsum <= 0) continue;
+        const double curvature = -d * div / wsum;  // > 0 where the surface is concave
+        const double a = sigma * curvature / (P.rho[i] * l0);
+        st_ax[i] = a * nx[i];
+        st_az[i] = a * nz[i];
     }
 }
 
@@ -491,7 +637,7 @@ void Simulation::Impl::assemble(double dt) {
             if (r2 >= re_l * re_l) continue;  // the same test as pass 1
             if (diag < 0 && j > i) diag = slot++;
             const double wij = kernel->w(std::sqrt(r2), re_l);
-            const double aij = lap_coef * wij * 2.0 / (P.rho[i] + P.rho[j]);
+            const double aij = lap_coef * wij * 2.0 / (rho_s[i] + rho_s[j]);
             sum += aij;
             if (unknown[j] >= 0) {
                 A.col[slot] = unknown[j];
@@ -542,13 +688,13 @@ void Simulation::Impl::correct(double dt) {
             [&](int j, double dx, double dz, double r2) {
                 if (r2 <= 0) return;
                 const double wij = kernel->w(std::sqrt(r2), re_g);
-                const double f = (P.p[j] - pmin) / r2 * wij * 2.0 / (P.rho[i] + P.rho[j]);
+                const double f = (P.p[j] - pmin) / r2 * wij * 2.0 / (rho_s[i] + rho_s[j]);
                 gx += f * dx;
                 gz += f * dz;
             },
             solid_or_fluid);
-        ax[i] = -coef * gx;
-        az[i] = -coef * gz;
+        ax[i] = -coef * gx + st_ax[i];
+        az[i] = -coef * gz + st_az[i];
     }
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (long i = 0; i < n; ++i) {
@@ -654,10 +800,18 @@ bool Simulation::Impl::step() {
         StageTimer timer(prof.neighbours);
         refresh_neighbours();
     }
-    { StageTimer timer(prof.viscosity); predict(dt); }
+    {
+        StageTimer timer(prof.viscosity);
+        eddy_viscosity();
+        predict(dt);
+    }
     { StageTimer timer(prof.neighbours); refresh_neighbours(); }
     { StageTimer timer(prof.collision); collide(dt); }
-    { StageTimer timer(prof.number_density); number_density(); }
+    {
+        StageTimer timer(prof.number_density);
+        number_density();
+        surface_tension();
+    }
     { StageTimer timer(prof.assemble); assemble(dt); }
     { StageTimer timer(prof.solve); solve_pressure(); }
     {
