@@ -569,10 +569,26 @@ void Simulation::Impl::surface_tension() {
             has_normal[i] = 1;
         }
     }
-    auto normal = [&](int j) { return water(j) && has_normal[j]; };
+    // The outermost layer: surface water with no water neighbour on the outer side of its
+    // normal (within 60 degrees of it). delta_s applies to this one layer only.
+    std::vector<std::uint8_t> outer(n, 0);
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         if (!water(i) || !has_normal[i] || !(P.flags[i] & kFreeSurface)) continue;
+        bool covered = false;
+        for_each_neighbour(
+            grad, i,
+            [&](int, double dx, double dz, double r2) {
+                if (dx * nx[i] + dz * nz[i] > 0.5 * std::sqrt(r2)) covered = true;
+            },
+            water);
+        outer[i] = !covered;
+    }
+    auto normal = [&](int j) { return water(j) && has_normal[j]; };
+    std::vector<double> curv(n, 0.0);
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        if (!outer[i]) continue;
         double div = 0, wsum = 0;
         for_each_neighbour(
             grad, i,
@@ -583,9 +599,18 @@ void Simulation::Impl::surface_tension() {
                 wsum += wij;
             },
             normal);
-        if (wsum <= 0) continue;
-        const double curvature = -d * div / wsum;  // > 0 where the surface is concave
-        const double a = sigma * curvature / (P.rho[i] * l0);
+        if (wsum > 0) curv[i] = -d * div / wsum;  // > 0 where the surface is concave
+    }
+    // The curvature averaged over the outer layer's neighbours smooths particle noise.
+    auto outer_only = [&](int j) { return outer[j] != 0; };
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        if (!outer[i]) continue;
+        double sum = curv[i], count = 1;
+        for_each_neighbour(
+            grad, i, [&](int j, double, double, double) { sum += curv[j]; count += 1; },
+            outer_only);
+        const double a = sigma * (sum / count) / (P.rho[i] * l0);
         st_ax[i] = a * nx[i];
         st_az[i] = a * nz[i];
     }
