@@ -183,6 +183,7 @@ struct Simulation::Impl {
     NeighborGrid grid;
     std::vector<double> x_built, z_built;
     std::vector<std::uint8_t> active;  // not escaped
+    std::vector<std::uint8_t> in_grid;  // active and inside the domain's box
     bool grid_stale = true;
 
     std::vector<double> u_star, w_star, ax, az;  // scratch
@@ -203,6 +204,7 @@ struct Simulation::Impl {
     Stability stab;
     Profile prof;
     long violations = 0;
+    bool violation_counted = false;  // this step's fixed dt already counted
     double max_c = 0;
     double energy0 = 0;
     long water_count = 0;
@@ -271,6 +273,9 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
     escape_ceiling = 3.0 * s.geometry.tank_height + 10 * l0;
     solver = make_pressure_solver(s.solver, threads);
     energy0 = mechanical_energy();
+    // The initial state's number density and free surface, for the t = 0 statistics.
+    refresh_neighbours();
+    number_density();
     return true;
 }
 
@@ -304,7 +309,8 @@ double Simulation::Impl::choose_time_step() {
         dt = *s.time.dt;
         const double c = umax * dt / l0;
         max_c = std::max(max_c, c);
-        if (c > s.time.courant || numax * dt / (l0 * l0) > s.time.viscous_number) ++violations;
+        violation_counted = c > s.time.courant || numax * dt / (l0 * l0) > s.time.viscous_number;
+        if (violation_counted) ++violations;
     } else {
         // Without a cap the first step (fluid at rest) would be unbounded: the cap is the
         // Courant step at the free-fall speed of the column's height, sqrt(2 g H).
@@ -344,7 +350,14 @@ void Simulation::Impl::refresh_neighbours() {
         rebuild = !(maxd2 < 0.25 * skin * skin);  // also rebuilds on NaN
     }
     if (!rebuild) return;
-    grid.build(P.x, P.z, active, search_radius, threads);
+    // A particle flung far out in this step (it is declared escaped by the checks at the
+    // step's end) must not stretch the grid over an enormous box meanwhile.
+    const double lo = -8 * l0, xhi = s.geometry.tank_length + 8 * l0;
+    in_grid.resize(n);
+    for (size_t i = 0; i < n; ++i)
+        in_grid[i] = active[i] && P.x[i] >= lo && P.x[i] <= xhi && P.z[i] >= lo &&
+                     P.z[i] <= escape_ceiling;
+    grid.build(P.x, P.z, in_grid, search_radius, threads);
     x_built = P.x;
     z_built = P.z;
     grid_stale = false;
@@ -531,12 +544,11 @@ void Simulation::Impl::number_density() {
 }
 
 // Step 3b: surface tension, the third term of the study's correction step:
-//   a_i = sigma k_i n_i delta_s / rho_i  on free-surface water particles,
+//   a_i = sigma k_i n_i delta_s / rho_i  on the outermost layer of surface water,
 // delta_s = 1 / l0 (the surface spread over one particle layer, so that the force per unit
 // area of surface is sigma k, the Young-Laplace jump). The outward normal is the
-// normalised -sum_j (r_j - r_i)/r_ij w_ij over water neighbours; the curvature is
-// k_i = -div n, by the MPS divergence over the neighbours that have a normal, normalised
-// by their own weight sum (their support is a band, not a disc).
+// normalised -sum_j (r_j - r_i)/r_ij w_ij over water neighbours; the curvature k = -div n
+// is taken along the outer layer itself (a curve, not a disc) and averaged over it.
 void Simulation::Impl::surface_tension() {
     const double sigma = s.surface_tension.sigma;
     const long n = static_cast<long>(P.size());
@@ -584,7 +596,10 @@ void Simulation::Impl::surface_tension() {
             water);
         outer[i] = !covered;
     }
-    auto normal = [&](int j) { return water(j) && has_normal[j]; };
+    // Curvature along the outer layer: k_i = -sum_j (n_j - n_i).r_ij / r_ij^2 w_ij / sum_j w_ij
+    // over outer neighbours, exactly -1/R for particles on a circle of radius R with exact
+    // normals (n_j - n_i = r_ij / R there).
+    auto outer_only = [&](int j) { return outer[j] != 0; };
     std::vector<double> curv(n, 0.0);
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (long i = 0; i < n; ++i) {
@@ -598,11 +613,10 @@ void Simulation::Impl::surface_tension() {
                 div += ((nx[j] - nx[i]) * dx + (nz[j] - nz[i]) * dz) / r2 * wij;
                 wsum += wij;
             },
-            normal);
-        if (wsum > 0) curv[i] = -d * div / wsum;  // > 0 where the surface is concave
+            outer_only);
+        if (wsum > 0) curv[i] = -div / wsum;  // < 0 where the surface is convex
     }
     // The curvature averaged over the outer layer's neighbours smooths particle noise.
-    auto outer_only = [&](int j) { return outer[j] != 0; };
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         if (!outer[i]) continue;
@@ -770,6 +784,7 @@ void Simulation::Impl::mark_unstable(double t_before, const std::string& why) {
 void Simulation::Impl::check_stability(double t_before) {
     const long n = static_cast<long>(P.size());
     long nonfinite = -1;
+    double umax = 0;
     const double xlo = -0.5 * l0, xhi = s.geometry.tank_length + 0.5 * l0;
     const double zlo = -0.5 * l0;
     for (long i = 0; i < n; ++i) {
@@ -779,6 +794,7 @@ void Simulation::Impl::check_stability(double t_before) {
             if (nonfinite < 0) nonfinite = i;
             continue;
         }
+        umax = std::max(umax, std::hypot(P.u[i], P.w[i]));
         if (P.x[i] < xlo || P.x[i] > xhi || P.z[i] < zlo || P.z[i] > escape_ceiling) {
             active[i] = 0;
             P.flags[i] |= kEscaped;
@@ -786,6 +802,13 @@ void Simulation::Impl::check_stability(double t_before) {
             P.u[i] = P.w[i] = P.p[i] = 0;
             grid_stale = true;
         }
+    }
+    // A fixed step is also judged by the speeds it produced (a run can blow up from rest
+    // within its first step).
+    if (s.time.dt && dt_last > 0) {
+        const double c = umax * dt_last / l0;
+        if (c > max_c) max_c = c;
+        if (c > s.time.courant && !violation_counted) ++violations;
     }
     if (nonfinite >= 0) {
         mark_unstable(t_before, "non-finite position, velocity or pressure (particle " +
@@ -846,7 +869,7 @@ bool Simulation::Impl::step() {
     }
     t += dt;
     dt_last = dt;
-    ++steps;
+    ++steps;  // (dt_last is read by the checks)
     {
         StageTimer timer(prof.checks);
         check_stability(t_before);

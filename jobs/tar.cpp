@@ -8,9 +8,10 @@ namespace mps::jobs {
 namespace {
 
 // Writes value as zero-padded octal in a field of `width` bytes (width - 1 digits + NUL).
+// (value must fit: callers check sizes; larger values are cut to the low digits).
 void octal(char* field, std::size_t width, std::uint64_t value) {
-    std::snprintf(field, width, "%0*llo", static_cast<int>(width - 1),
-                  static_cast<unsigned long long>(value));
+    for (std::size_t i = width - 1; i-- > 0; value >>= 3) field[i] = static_cast<char>('0' + (value & 7));
+    field[width - 1] = '\0';
 }
 
 }  // namespace

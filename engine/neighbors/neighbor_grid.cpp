@@ -21,7 +21,11 @@ void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>
         zmin = std::min(zmin, z[i]); zmax = std::max(zmax, z[i]);
     }
     if (!(xmin <= xmax)) return;  // nothing included
-    const double h = radius;
+    // Cells of the search radius; if the included particles span a box that would need
+    // far more cells than particles, the cells grow instead (correct, only slower).
+    double h = radius;
+    const double max_cells = 16.0 * n + 4096.0;
+    while (((xmax - xmin) / h + 1) * ((zmax - zmin) / h + 1) > max_cells) h *= 2;
     const int nx = static_cast<int>((xmax - xmin) / h) + 1;
     const int nz = static_cast<int>((zmax - zmin) / h) + 1;
     const long ncell = static_cast<long>(nx) * nz;

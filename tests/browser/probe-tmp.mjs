@@ -1,0 +1,12 @@
+import { launchBrowser } from "/work/main/tests/browser/lib.mjs";
+const url = process.argv[2];
+const { context, close } = await launchBrowser({viewport:{width:1400,height:1000}});
+const page = context.pages()[0] || await context.newPage();
+page.on("console", (m) => console.log("console", m.type(), m.text()));
+page.on("pageerror", (e) => console.log("pageerror", e.message, e.stack));
+page.on("requestfailed", (r) => console.log("requestfailed", r.url(), r.failure()?.errorText));
+await page.goto(url);
+await page.waitForTimeout(Number(process.argv[4] || 2500));
+if (process.argv[5]) await page.evaluate(process.argv[5]).then((v) => console.log("eval:", JSON.stringify(v)));
+await page.screenshot({ path: process.argv[3] || "/tmp/shot.png", fullPage: true });
+await close();

@@ -1,0 +1,14 @@
+# tests/server_tests.cmake: the job service's tests (included by tests/CMakeLists.txt):
+# the SQLite store, the queue and the HTTP API over real loopback sockets.
+if(TARGET mps_http)
+  add_executable(mps_server_tests
+    ${CMAKE_CURRENT_LIST_DIR}/test_main.cpp
+    ${CMAKE_CURRENT_LIST_DIR}/test_store.cpp
+    ${CMAKE_CURRENT_LIST_DIR}/test_server.cpp
+  )
+  target_include_directories(mps_server_tests PRIVATE ${CMAKE_CURRENT_LIST_DIR})
+  target_link_libraries(mps_server_tests PRIVATE mps_http Catch2::Catch2)
+  target_compile_definitions(mps_server_tests PRIVATE MPS_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  add_dependencies(mps_server_tests mps-server)  # the SIGKILL test runs the real binary
+  catch_discover_tests(mps_server_tests)
+endif()

@@ -1,0 +1,156 @@
+// tests/service_fixture.hpp: helpers for the job service's tests: a temporary data
+// folder, an in-process mps-server on 127.0.0.1 with an OS-chosen port and a real SQLite
+// file, and a few string probes of the JSON bodies (only params.cpp may parse JSON).
+#pragma once
+
+#include <chrono>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <random>
+#include <string>
+#include <thread>
+
+#include "http_server.hpp"
+#include "queue.hpp"
+#include "store.hpp"
+
+namespace mps::test {
+
+namespace fs = std::filesystem;
+
+struct TempDir {
+    fs::path path;
+    TempDir() {
+        std::random_device rd;
+        const auto now = std::chrono::steady_clock::now().time_since_epoch().count();
+        path = fs::temp_directory_path() /
+               ("mps_service_test_" + std::to_string(rd()) + "_" + std::to_string(now));
+        fs::create_directories(path / "jobs");
+    }
+    ~TempDir() {
+        std::error_code ec;
+        fs::remove_all(path, ec);
+    }
+    TempDir(const TempDir&) = delete;
+    TempDir& operator=(const TempDir&) = delete;
+};
+
+// A small, fast run (well under a second) and a long one (many seconds, to cancel).
+inline const char* const kSmallJob =
+    R"({"preset": "dam-break", "params": {"particle_spacing": 0.02, "time": {"end": 0.1}}})";
+inline const char* const kLongJob =
+    R"({"preset": "dam-break", "params": {"particle_spacing": 0.0146, "time": {"end": 15},
+        "output": {"frame_interval": 0.05, "stats_interval": 0.005}}})";
+
+// Store + queue + HTTP server over a data folder (a fresh temporary one by default).
+struct Service {
+    std::unique_ptr<TempDir> own_dir;
+    fs::path data;
+    std::unique_ptr<jobs::Store> store;
+    std::unique_ptr<jobs::JobQueue> queue;
+    std::unique_ptr<server::HttpServer> http;
+    std::thread thread;
+    int port = -1;
+    long recovered = 0;
+
+    using Tweak = std::function<void(server::ServerConfig&, jobs::QueueConfig&)>;
+
+    explicit Service(const Tweak& tweak = {}, bool start_workers = true, fs::path dir = {}) {
+        if (dir.empty()) {
+            own_dir = std::make_unique<TempDir>();
+            dir = own_dir->path;
+        }
+        data = dir;
+        fs::create_directories(data / "jobs");
+        std::string error;
+        store = jobs::Store::open((data / "mps.db").string(), &error);
+        if (!store) throw std::runtime_error(error);
+        recovered = store->recover_interrupted();
+        server::ServerConfig config;
+        config.host = "127.0.0.1";
+        config.port = 0;
+        config.limits.max_particles = 20000;
+        config.limits.max_end_time = 20;
+        config.limits.max_frames = 1000;
+        config.max_queued = 16;
+        config.max_body = 64 * 1024;
+        config.version = "test";
+        jobs::QueueConfig qc;
+        qc.jobs_dir = (data / "jobs").string();
+        qc.workers = 1;
+        qc.threads_per_job = 1;
+        qc.nice = 0;
+        if (tweak) tweak(config, qc);
+        queue = std::make_unique<jobs::JobQueue>(*store, qc);
+        http = std::make_unique<server::HttpServer>(config, *store, *queue);
+        port = http->bind();
+        if (port <= 0) throw std::runtime_error("cannot bind");
+        thread = std::thread([this] { http->listen(); });
+        for (int i = 0; i < 500 && !http->is_running(); ++i)
+            std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        if (start_workers) queue->start();
+    }
+    ~Service() {
+        http->stop();
+        if (thread.joinable()) thread.join();
+        queue->stop();
+    }
+
+    server::HttpResponse get(const std::string& path) {
+        return server::HttpClient("127.0.0.1", port).request("GET", path);
+    }
+    server::HttpResponse post(const std::string& path, const std::string& body,
+                              const std::string& type = "application/json",
+                              const server::HeaderList& headers = {}) {
+        return server::HttpClient("127.0.0.1", port).request("POST", path, body, type, headers);
+    }
+    server::HttpResponse del(const std::string& path, const server::HeaderList& headers = {}) {
+        return server::HttpClient("127.0.0.1", port).request("DELETE", path, "", "", headers);
+    }
+};
+
+// ---- probes of compact JSON texts ----------------------------------------------------
+
+// The raw value after the first "key": (a string without its quotes, or a number, true,
+// false, null), or "" if the key is absent. Enough for our own compact bodies.
+inline std::string json_value(const std::string& body, const std::string& key,
+                              std::size_t from = 0) {
+    const std::string needle = "\"" + key + "\":";
+    const std::size_t at = body.find(needle, from);
+    if (at == std::string::npos) return "";
+    std::size_t i = at + needle.size();
+    if (i < body.size() && body[i] == '"') {
+        const std::size_t end = body.find('"', i + 1);
+        return body.substr(i + 1, end - i - 1);
+    }
+    std::size_t end = body.find_first_of(",}]", i);
+    return body.substr(i, end - i);
+}
+
+inline double json_number(const std::string& body, const std::string& key) {
+    const std::string v = json_value(body, key);
+    return v.empty() || v == "null" ? -1.0 : std::stod(v);
+}
+
+inline bool has(const std::string& body, const std::string& text) {
+    return body.find(text) != std::string::npos;
+}
+
+// Polls GET /api/jobs/{id} until its status is one of `wanted` (|-separated) or the
+// timeout passes; returns the last body.
+inline std::string wait_for_status(Service& s, const std::string& id, const std::string& wanted,
+                                   double timeout_s = 30) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    std::string body;
+    while (std::chrono::steady_clock::now() < end) {
+        body = s.get("/api/jobs/" + id).body;
+        const std::string status = json_value(body, "status");
+        if (!status.empty() && ("|" + wanted + "|").find("|" + status + "|") != std::string::npos)
+            return body;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return body;
+}
+
+}  // namespace mps::test

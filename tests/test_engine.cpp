@@ -1,0 +1,806 @@
+// tests/test_engine.cpp: the MPS engine against oracles: the neighbour grid against brute
+// force, the operators against exact values on a square lattice, still water against
+// rho g (H - z), the dam break against Martin & Moyce (1952), and the engine's own
+// contracts (determinism, instability detection, never stepping past time.end,
+// validation naming every bad field).
+//
+// Resolutions are coarse so the whole file runs in seconds; every tolerance comes with the
+// value measured when it was set (comments "measured: ...").
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "kernels/kernels.hpp"
+#include "neighbors/neighbor_grid.hpp"
+#include "operators.hpp"
+#include "particles.hpp"
+#include "simulation.hpp"
+#include "validation_data.hpp"
+
+using namespace mps;
+
+namespace {
+
+// ---- helpers ---------------------------------------------------------------------------
+
+const FieldError* find_error(const std::vector<FieldError>& errors, const std::string& field) {
+    for (const FieldError& e : errors)
+        if (e.field == field) return &e;
+    return nullptr;
+}
+
+std::string describe(const std::vector<FieldError>& errors) {
+    std::string s;
+    for (const FieldError& e : errors) s += e.field + ": " + e.message + "\n";
+    return s;
+}
+
+// Bitwise equality of doubles (so that NaN == NaN and -0 != +0 would both show up).
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+bool same_row(const StatsRow& a, const StatsRow& b) {
+    if (a.gauges.size() != b.gauges.size()) return false;
+    for (size_t k = 0; k < a.gauges.size(); ++k)
+        if (!same_bits(a.gauges[k], b.gauges[k])) return false;
+    return same_bits(a.t, b.t) && a.step == b.step && same_bits(a.dt, b.dt) &&
+           a.free_surface_count == b.free_surface_count && same_bits(a.front_x, b.front_x) &&
+           same_bits(a.column_height, b.column_height) &&
+           same_bits(a.kinetic_energy, b.kinetic_energy) &&
+           same_bits(a.potential_energy, b.potential_energy) &&
+           same_bits(a.max_pressure, b.max_pressure) && same_bits(a.max_speed, b.max_speed) &&
+           a.escaped == b.escaped && a.solver_iterations == b.solver_iterations &&
+           same_bits(a.solver_residual, b.solver_residual);
+}
+
+// The dam-break preset's values (settings.hpp defaults) at a coarser spacing.
+Settings dam_break(double l0, double end) {
+    Settings s;  // dam-break preset = the defaults: L = 0.146, 2L column, 4L tank
+    s.particle_spacing = l0;
+    s.time.end = end;
+    s.threads = 1;
+    return s;
+}
+
+std::unique_ptr<Simulation> make(const Settings& s) {
+    std::vector<FieldError> errors;
+    auto sim = Simulation::create(s, Limits{}, &errors);
+    INFO(describe(errors));
+    REQUIRE(sim);
+    REQUIRE(errors.empty());
+    return sim;
+}
+
+// Runs to the end; a stats row at t = 0, then at the first step at or past every multiple
+// of `interval` (as jobs::run_to_folder does), and the final state.
+std::vector<StatsRow> run_rows(Simulation& sim, double interval) {
+    std::vector<StatsRow> rows{sim.measure()};
+    double next = interval;
+    while (sim.step()) {
+        if (sim.time() >= next - 1e-9 * interval) {
+            rows.push_back(sim.measure());
+            while (next <= sim.time() + 1e-9 * interval) next += interval;
+        }
+    }
+    if (rows.back().t != sim.time()) rows.push_back(sim.measure());
+    return rows;
+}
+
+// ---- 1. neighbour grid -----------------------------------------------------------------
+
+// Brute-force neighbour lists with the grid's own distance test (strict <).
+std::vector<std::vector<int>> brute_neighbours(const std::vector<double>& x,
+                                               const std::vector<double>& z,
+                                               const std::vector<std::uint8_t>& inc,
+                                               double radius) {
+    const int n = static_cast<int>(x.size());
+    std::vector<std::vector<int>> out(n);
+    const double r2 = radius * radius;
+    for (int i = 0; i < n; ++i) {
+        if (!inc[i]) continue;
+        for (int j = 0; j < n; ++j) {
+            if (j == i || !inc[j]) continue;
+            const double dx = x[j] - x[i], dz = z[j] - z[i];
+            if (dx * dx + dz * dz < r2) out[i].push_back(j);
+        }
+    }
+    return out;
+}
+
+void check_grid_against_brute_force(const std::vector<double>& x, const std::vector<double>& z,
+                                    const std::vector<std::uint8_t>& inc, double radius,
+                                    int threads) {
+    NeighborGrid grid;
+    grid.build(x, z, inc, radius, threads);
+    const auto ref = brute_neighbours(x, z, inc, radius);
+    const int n = static_cast<int>(x.size());
+    long pairs = 0, mismatched = 0, unsorted = 0, beyond = 0, excluded_listed = 0,
+         excluded_nonempty = 0, asymmetric = 0;
+    // Count each ordered pair (i, j) in the grid lists.
+    std::vector<std::vector<int>> got(n);
+    for (int i = 0; i < n; ++i) {
+        for (int k = grid.begin(i); k < grid.end(i); ++k) got[i].push_back(grid.index()[k]);
+        if (!inc[i] && !got[i].empty()) ++excluded_nonempty;
+        for (size_t k = 0; k < got[i].size(); ++k) {
+            const int j = got[i][k];
+            if (k > 0 && !(got[i][k - 1] < j)) ++unsorted;  // strictly increasing: no repeats
+            if (j < 0 || j >= n) { ++beyond; continue; }
+            if (!inc[j]) ++excluded_listed;
+            const double dx = x[j] - x[i], dz = z[j] - z[i];
+            if (!(dx * dx + dz * dz < radius * radius)) ++beyond;
+        }
+        if (got[i] != ref[i]) ++mismatched;
+        pairs += static_cast<long>(ref[i].size());
+    }
+    for (int i = 0; i < n; ++i)
+        for (int j : got[i])
+            if (j >= 0 && j < n && !std::binary_search(got[j].begin(), got[j].end(), i))
+                ++asymmetric;
+    INFO("n = " << n << ", radius = " << radius << ", threads = " << threads
+                << ", brute-force ordered pairs = " << pairs);
+    CHECK(grid.pair_count() == pairs);
+    CHECK(mismatched == 0);
+    CHECK(unsorted == 0);
+    CHECK(beyond == 0);
+    CHECK(excluded_listed == 0);
+    CHECK(excluded_nonempty == 0);
+    CHECK(asymmetric == 0);
+    CHECK(grid.end(n - 1) == static_cast<int>(grid.index().size()));
+}
+
+}  // namespace
+
+TEST_CASE("neighbour grid lists exactly the pairs brute force finds", "[neighbors]") {
+    std::mt19937_64 rng(20240611);
+    std::uniform_real_distribution<double> ux(-0.3, 0.7), uz(0.0, 0.45), unit(0.0, 1.0);
+
+    SECTION("uniform random clouds, several radii, some particles excluded") {
+        const int n = 1500;
+        std::vector<double> x(n), z(n);
+        std::vector<std::uint8_t> inc(n);
+        for (int i = 0; i < n; ++i) {
+            x[i] = ux(rng);
+            z[i] = uz(rng);
+            inc[i] = unit(rng) < 0.85;  // about 15 % excluded
+        }
+        REQUIRE(std::count(inc.begin(), inc.end(), 0) > 100);
+        for (double radius : {0.011, 0.03, 0.0731, 0.2})
+            for (int threads : {1, 2}) check_grid_against_brute_force(x, z, inc, radius, threads);
+    }
+
+    SECTION("clustered cloud with coincident points and a far outlier") {
+        std::normal_distribution<double> blob(0.0, 0.01);
+        std::vector<double> x, z;
+        for (int c = 0; c < 5; ++c) {
+            const double cx = ux(rng), cz = uz(rng);
+            for (int k = 0; k < 150; ++k) { x.push_back(cx + blob(rng)); z.push_back(cz + blob(rng)); }
+        }
+        for (int k = 0; k < 4; ++k) { x.push_back(0.25); z.push_back(0.125); }  // r = 0 pairs
+        x.push_back(5.0); z.push_back(-3.0);  // far outside: many empty cells in between
+        std::vector<std::uint8_t> inc(x.size(), 1);
+        for (size_t i = 0; i < x.size(); i += 7) inc[i] = 0;
+        inc[x.size() - 3] = 1;  // keep most of the coincident points
+        for (double radius : {0.005, 0.02, 0.05})
+            for (int threads : {1, 2}) check_grid_against_brute_force(x, z, inc, radius, threads);
+    }
+
+    SECTION("a square lattice: pairs at exactly the radius are not neighbours") {
+        std::vector<double> x, z;
+        for (int i = 0; i < 20; ++i)
+            for (int j = 0; j < 15; ++j) { x.push_back(i * 1.0); z.push_back(j * 1.0); }
+        std::vector<std::uint8_t> inc(x.size(), 1);
+        check_grid_against_brute_force(x, z, inc, 2.0, 1);
+        // Interior point of an integer lattice with radius exactly 2: the 8 points at
+        // distance 1 and sqrt 2, not the 4 at distance 2 (12 with the strict test broken).
+        NeighborGrid grid;
+        grid.build(x, z, inc, 2.0, 1);
+        const int centre = 10 * 15 + 7;
+        CHECK(grid.end(centre) - grid.begin(centre) == 8);
+        // ... and radius 2 + epsilon picks those 4 up as well.
+        grid.build(x, z, inc, 2.0 + 1e-9, 2);
+        CHECK(grid.end(centre) - grid.begin(centre) == 12);
+    }
+
+    SECTION("everything excluded, or a single particle: empty lists") {
+        std::vector<double> x{0.0, 0.001, 0.002}, z{0.0, 0.0, 0.0};
+        std::vector<std::uint8_t> none(3, 0);
+        NeighborGrid grid;
+        grid.build(x, z, none, 0.1, 1);
+        CHECK(grid.pair_count() == 0);
+        for (int i = 0; i < 3; ++i) CHECK(grid.begin(i) == grid.end(i));
+        std::vector<double> x1{1.0}, z1{2.0};
+        std::vector<std::uint8_t> one{1};
+        grid.build(x1, z1, one, 0.1, 2);
+        CHECK(grid.pair_count() == 0);
+        CHECK(grid.begin(0) == grid.end(0));
+    }
+}
+
+// ---- 2. operators on a perfect square lattice ------------------------------------------
+
+TEST_CASE("MPS operators are exact on a square lattice for every kernel", "[operators]") {
+    // A lattice placed like the scenario's: (i + 0.5) l0 from an origin, here offset so that
+    // coordinates are not symmetric about 0.
+    const double l0 = 0.01, x0 = 0.137, z0 = -0.052;
+    const int m = 21;  // 21 x 21 particles
+    Particles P;
+    for (int j = 0; j < m; ++j)
+        for (int i = 0; i < m; ++i) P.add(Kind::Water, x0 + (i + 0.5) * l0, z0 + (j + 0.5) * l0, 1000, 1e-6);
+    const int d = 2;
+    const double a = 3.7, b = -1.9;  // linear field a x + b z
+
+    for (const Kernel& k : kernels()) {
+        for (double ratio : {2.1, 3.1}) {
+            const double re = ratio * l0;
+            const LatticeSums ls = lattice_sums(k, re, l0, d);
+            NeighborGrid grid;
+            std::vector<std::uint8_t> inc(P.size(), 1);
+            grid.build(P.x, P.z, inc, re, 1);
+            const Stencil st{P.x, P.z, grid, k, re};
+            const int margin = static_cast<int>(std::ceil(ratio)) + 1;  // >= re from the edge
+            int tested = 0;
+            double worst_gx = 0, worst_gz = 0, worst_lap = 0, worst_n = 0;
+            for (int j = margin; j < m - margin; ++j)
+                for (int i = margin; i < m - margin; ++i) {
+                    const int p = j * m + i;
+                    const auto g = gradient(st, p, ls.n0, d,
+                                            [&](int q) { return a * P.x[q] + b * P.z[q]; });
+                    const double lap = laplacian(st, p, ls.n0, ls.lambda, d, [&](int q) {
+                        return P.x[q] * P.x[q] + P.z[q] * P.z[q];
+                    });
+                    const double n = number_density(st, p);
+                    worst_gx = std::max(worst_gx, std::abs(g[0] - a) / std::abs(a));
+                    worst_gz = std::max(worst_gz, std::abs(g[1] - b) / std::abs(b));
+                    worst_lap = std::max(worst_lap, std::abs(lap - 2.0 * d) / (2.0 * d));
+                    worst_n = std::max(worst_n, std::abs(n - ls.n0) / ls.n0);
+                    ++tested;
+                }
+            INFO(k.id << " re = " << ratio << " l0, " << tested << " interior particles; "
+                      << "worst relative errors: grad x " << worst_gx << ", grad z " << worst_gz
+                      << ", laplacian " << worst_lap << ", n " << worst_n);
+            REQUIRE(tested >= 100);
+            // measured: all below 1e-12 (rounding of the lattice coordinates only)
+            CHECK(worst_gx < 1e-10);
+            CHECK(worst_gz < 1e-10);
+            CHECK(worst_lap < 1e-8);  // x^2 + z^2 differences cancel ~1e-4 of their size
+            CHECK(worst_n < 1e-12);
+        }
+    }
+
+    SECTION("a particle at the lattice's edge sees fewer neighbours (the surface test)") {
+        const Kernel& k = *find_kernel("KF1");
+        const double re = 2.1 * l0;
+        NeighborGrid grid;
+        std::vector<std::uint8_t> inc(P.size(), 1);
+        grid.build(P.x, P.z, inc, re, 1);
+        const Stencil st{P.x, P.z, grid, k, re};
+        const double n0 = lattice_sums(k, re, l0).n0;
+        const int edge = 10;  // bottom row, middle: half its neighbourhood is missing
+        const double n_edge = number_density(st, edge);
+        CHECK(n_edge < 0.97 * n0);
+        CHECK(n_edge > 0.4 * n0);
+    }
+}
+
+// ---- 3. still water --------------------------------------------------------------------
+
+TEST_CASE("still water: pressure settles to rho g (H - z) and the water stays put",
+          "[hydrostatic]") {
+    Settings s;  // the hydrostatic preset's values
+    s.scenario = Scenario::Hydrostatic;
+    s.particle_spacing = 0.005;
+    s.geometry.column_height = 0.1;
+    s.geometry.column_width = 0.2;
+    s.geometry.tank_length = 0.2;
+    s.geometry.tank_height = 0.15;
+    s.time.end = 1.0;
+    s.output.gauges = {0.1};
+    s.threads = 1;
+    const double l0 = s.particle_spacing, H = s.geometry.column_height;
+    const double L = s.geometry.tank_length, rho = s.fluid.water_density, g = s.fluid.gravity;
+
+    auto sim = make(s);
+    const Particles& P = sim->particles();
+    const long water = static_cast<long>(P.count(Kind::Water));
+    REQUIRE(water == 40 * 20);  // the tank's length x the depth, on the lattice
+    const StatsRow first = sim->measure();
+    // Potential energy of the initial lattice: rho g l0^2 sum z = rho g L H^2 / 2 exactly.
+    CHECK(first.potential_energy == Approx(rho * g * L * H * H / 2).epsilon(1e-12));
+    const double e0 = first.kinetic_energy + first.potential_energy;
+
+    // Time averages after t_settle: pressure in depth bins one l0 thick (by the particle's
+    // current z), over water particles at least 3 l0 from the side walls.
+    const double t_settle = 0.5;
+    const int nb = static_cast<int>(std::lround(H / l0));
+    std::vector<double> bin_sum(nb, 0.0);
+    std::vector<long> bin_count(nb, 0);
+    double max_speed = 0, max_ke = 0, max_energy = e0, gauge_lo = INFINITY, gauge_hi = -INFINITY;
+    long max_escaped = 0, late_steps = 0;
+    while (sim->step()) {
+        const StatsRow r = sim->measure();
+        max_energy = std::max(max_energy, r.kinetic_energy + r.potential_energy);
+        max_escaped = std::max(max_escaped, r.escaped);
+        if (sim->time() <= t_settle) continue;
+        ++late_steps;
+        max_speed = std::max(max_speed, r.max_speed);
+        max_ke = std::max(max_ke, r.kinetic_energy);
+        gauge_lo = std::min(gauge_lo, r.gauges[0]);
+        gauge_hi = std::max(gauge_hi, r.gauges[0]);
+        for (size_t i = 0; i < P.size(); ++i) {
+            if (P.kind[i] != Kind::Water) continue;
+            if (P.x[i] < 3 * l0 || P.x[i] > L - 3 * l0) continue;
+            const int bin = static_cast<int>(std::floor(P.z[i] / l0));
+            if (bin < 0 || bin >= nb) continue;
+            bin_sum[bin] += P.p[i];
+            ++bin_count[bin];
+        }
+    }
+    REQUIRE(sim->stability().stable);
+    CHECK(sim->stability().reason.empty());
+    CHECK(sim->time() == Approx(s.time.end).margin(1e-12));
+    CHECK(max_escaped == 0);
+    REQUIRE(late_steps > 100);
+
+    // Pressure profile. Bins deeper than 3 l0 below H: mean |relative error| and the worst
+    // bin, the bottom bin, and the least-squares slope dp/dz against -rho g.
+    double sum_rel = 0, worst_rel = 0;
+    int used = 0;
+    double sz = 0, sp = 0, szz = 0, szp = 0;
+    std::string profile;
+    for (int bin = 0; bin < nb; ++bin) {
+        const double zc = (bin + 0.5) * l0;
+        REQUIRE(bin_count[bin] > 0);
+        const double p = bin_sum[bin] / bin_count[bin];
+        const double exact = rho * g * (H - zc);
+        profile += "z " + std::to_string(zc) + ": p " + std::to_string(p) + " vs " +
+                   std::to_string(exact) + "\n";
+        if (H - zc <= 3 * l0) continue;
+        const double rel = std::abs(p - exact) / exact;
+        sum_rel += rel;
+        worst_rel = std::max(worst_rel, rel);
+        ++used;
+        sz += zc; sp += p; szz += zc * zc; szp += zc * p;
+    }
+    const double mean_rel = sum_rel / used;
+    const double slope = (used * szp - sz * sp) / (used * szz - sz * sz);
+    const double p_bottom = bin_sum[0] / bin_count[0];
+    const double exact_bottom = rho * g * (H - 0.5 * l0);
+    INFO(profile << "mean |rel| " << mean_rel << " over " << used << " bins, worst " << worst_rel
+                 << ", slope " << slope << " (exact " << -rho * g << "), bottom " << p_bottom
+                 << " vs " << exact_bottom << "; after t = " << t_settle << ": max speed "
+                 << max_speed << " m/s, max KE " << max_ke << " J/m, gauge " << gauge_lo
+                 << " .. " << gauge_hi << " m; max (E - E0)/E0 " << max_energy / e0 - 1);
+    // measured (l0 = 5 mm, 1 s): mean |rel| 0.035 (MPS pressures sit a few % low: the top
+    // layer is held at p = 0, so the effective surface is below H), worst bin 0.105 (3.5 l0
+    // deep), bottom bin -1.45 %, slope -9853 (within 0.5 % of -rho g).
+    CHECK(mean_rel < 0.05);
+    CHECK(worst_rel < 0.15);
+    CHECK(std::abs(p_bottom - exact_bottom) / exact_bottom < 0.03);
+    CHECK(std::abs(slope / (-rho * g) - 1.0) < 0.05);
+    // The water stays (nearly) at rest and flat. measured: max speed 0.23 m/s (a few
+    // particles at the surface; sqrt(g H) = 0.99 m/s), max KE 0.034 J/m (0.35 % of the
+    // potential energy), gauge within 0.0956 .. 0.1025 m, energy at most +1.03 %.
+    // Note: the kinetic energy of this still water keeps growing (0.005 J/m at 0.3 s to
+    // 0.04 J/m at 1.5 s at l0 = 1 cm); these bounds hold up to 1 s only.
+    CHECK(max_speed < 0.35);
+    CHECK(max_ke < 0.01 * first.potential_energy);
+    CHECK(gauge_lo > H - 2 * l0);
+    CHECK(gauge_hi < H + 2 * l0);
+    CHECK(max_energy < 1.03 * e0);
+}
+
+// ---- 4. dam break against Martin & Moyce (1952) ----------------------------------------
+
+namespace {
+
+struct DamBreakMeasure {
+    double mean_error = 0, lowest = INFINITY, highest = -INFINITY;
+    int points = 0;
+};
+
+void check_dam_break(double l0, double end, double lowest_allowed, double highest_allowed,
+                     double mean_allowed) {
+    const Settings s = dam_break(l0, end);
+    auto sim = make(s);
+    const double L = s.geometry.column_width, rho = s.fluid.water_density, g = s.fluid.gravity;
+    const std::vector<StatsRow> rows = run_rows(*sim, s.output.stats_interval);
+    REQUIRE(sim->stability().stable);
+    CHECK(sim->time() == Approx(end).margin(1e-12));
+
+    // The initial state, exactly: water on the lattice (i + 0.5) l0.
+    const StatsRow& r0 = rows.front();
+    CHECK(r0.kinetic_energy == 0.0);
+    CHECK(r0.potential_energy == Approx(rho * g * L * (2 * L) * (2 * L) / 2).epsilon(1e-12));
+    CHECK(r0.front_x == Approx(L - 0.5 * l0).epsilon(1e-12));
+    CHECK(r0.column_height == Approx(2 * L - 0.5 * l0).epsilon(1e-12));
+
+    // The front against the measurements (jobs::simulated_front interpolates the rows).
+    const auto& mm = jobs::martin_moyce_front();
+    const std::vector<double> z = jobs::simulated_front(rows, s);
+    DamBreakMeasure m;
+    std::string table;
+    for (size_t k = 0; k < mm.size(); ++k) {
+        if (std::isnan(z[k])) continue;
+        const double rel = (z[k] - mm[k].Z) / mm[k].Z;
+        table += "T " + std::to_string(mm[k].T) + ": Z " + std::to_string(mm[k].Z) + " sim " +
+                 std::to_string(z[k]) + " (" + std::to_string(100 * rel) + " %)\n";
+        m.lowest = std::min(m.lowest, rel);
+        m.highest = std::max(m.highest, rel);
+        m.mean_error += std::abs(rel);
+        ++m.points;
+    }
+    m.mean_error /= std::max(1, m.points);
+    const std::optional<double> fe = jobs::front_error(rows, s);
+    INFO("l0 = " << l0 << ", end = " << end << "\n" << table << "mean |error| " << m.mean_error
+                 << ", range " << m.lowest << " .. " << m.highest);
+    // Every measured point until the front nears the far wall (t ~ 0.25 s) is compared.
+    CHECK(m.points >= 12);
+    REQUIRE(fe.has_value());
+    CHECK(*fe == Approx(m.mean_error).epsilon(1e-12));
+    CHECK(m.lowest > lowest_allowed);
+    CHECK(m.highest < highest_allowed);
+    CHECK(m.mean_error < mean_allowed);
+
+    // The front only advances (until it hits the far wall) and the column only falls; the
+    // mechanical energy never grows (beyond the compressible start-up) and is dissipated.
+    double front_back = 0, column_rise = 0, energy_growth = 0;
+    double column_min = r0.column_height, front_max = r0.front_x;
+    const double e0 = r0.kinetic_energy + r0.potential_energy;
+    for (const StatsRow& r : rows) {
+        if (front_max < s.geometry.tank_length - 3 * l0)
+            front_back = std::max(front_back, front_max - r.front_x);
+        front_max = std::max(front_max, r.front_x);
+        column_rise = std::max(column_rise, r.column_height - column_min);
+        column_min = std::min(column_min, r.column_height);
+        energy_growth = std::max(energy_growth, (r.kinetic_energy + r.potential_energy) / e0 - 1);
+        CHECK(r.escaped == 0);
+    }
+    const StatsRow& last = rows.back();
+    const double e_end = (last.kinetic_energy + last.potential_energy) / e0;
+    INFO("front retreat " << front_back << " m, column rise " << column_rise
+                          << " m, max energy growth " << energy_growth << ", E_end/E0 " << e_end
+                          << ", final column " << last.column_height);
+    CHECK(front_back <= 0.5 * l0);
+    CHECK(column_rise <= 0.5 * l0);
+    CHECK(energy_growth < 0.01);
+    CHECK(e_end < 0.95);
+    CHECK(last.column_height < 0.5 * 2 * L);  // the column has collapsed to below half
+    CHECK(last.kinetic_energy > 0.1 * e0);    // and the water is moving
+}
+
+}  // namespace
+
+TEST_CASE("dam break front follows Martin & Moyce (1952)", "[dambreak]") {
+    // measured L/10 to 0.4 s: 12 points, -7.8 % (T = 0.41, where one l0 is 10 % of Z) to
+    // +14.4 %, mean |error| 8.9 %; front never retreats, column never rises, energy at most
+    // +0.26 % (t ~ 0.05 s), E_end/E0 0.77, final column 0.069 m.
+    // (The comparison is in Froude-scaled T, so it cannot see an error in the size of g:
+    // with 0.8 g in the step the front even lands closer, 3.8 %. The hydrostatic test and
+    // the free-fall test catch that.)
+    SECTION("L/10") { check_dam_break(0.0146, 0.4, -0.10, 0.20, 0.12); }
+    // measured L/20 to 0.3 s: -2.3 % to +16.4 %, mean 10.7 %, energy at most +0.085 %,
+    // E_end/E0 0.89, final column 0.124 m.
+    SECTION("L/20") { check_dam_break(0.0073, 0.3, -0.05, 0.20, 0.13); }
+}
+
+// ---- isolated particles: the explicit step alone -------------------------------------
+
+TEST_CASE("isolated particles fall and fly exactly as the time integrator says", "[freefall]") {
+    // Particles farther apart than every radius have no neighbours: no pressure (n = 0 is a
+    // free surface, p = 0), no viscosity, no collision. The step is then semi-implicit
+    // Euler: w += -g dt, z += w dt, x += u dt; replayed here with the engine's own dt.
+    Settings s = dam_break(0.01, 0.2);
+    s.time.dt = 0.001;
+    Particles P;
+    P.add(Kind::Water, 0.10, 0.40, 1000, 1e-6);
+    P.add(Kind::Water, 0.30, 0.35, 1000, 1e-6);
+    P.u[1] = 0.5;   // thrown sideways and up
+    P.w[1] = 0.25;
+    P.add(Kind::Wall, 0.50, 0.30, 1000, 1e-6);  // walls never move
+    std::vector<FieldError> errors;
+    auto sim = Simulation::create_from(s, P, &errors);
+    INFO(describe(errors));
+    REQUIRE(sim);
+    const double g = s.fluid.gravity;
+    double x[2] = {0.10, 0.30}, z[2] = {0.40, 0.35}, u[2] = {0, 0.5}, w[2] = {0, 0.25};
+    double worst = 0;
+    while (sim->step()) {
+        const double dt = sim->last_dt();
+        for (int k = 0; k < 2; ++k) {
+            w[k] -= g * dt;
+            x[k] += u[k] * dt;
+            z[k] += w[k] * dt;
+            const Particles& Q = sim->particles();
+            worst = std::max({worst, std::abs(Q.x[k] - x[k]), std::abs(Q.z[k] - z[k]),
+                              std::abs(Q.u[k] - u[k]), std::abs(Q.w[k] - w[k])});
+            CHECK(Q.p[k] == 0.0);
+        }
+    }
+    const Particles& Q = sim->particles();
+    INFO("worst deviation from the replayed integrator " << worst);
+    CHECK(worst < 1e-12);
+    CHECK(sim->time() == Approx(0.2).margin(1e-12));
+    // Against the continuous solution: z0 - g t^2 / 2, off by g dt t / 2 for this scheme.
+    const double t = sim->time();
+    CHECK(Q.z[0] == Approx(0.40 - 0.5 * g * t * t - 0.5 * g * 0.001 * t).margin(1e-9));
+    CHECK(Q.x[1] == Approx(0.30 + 0.5 * t).margin(1e-12));
+    CHECK(Q.x[2] == 0.50);
+    CHECK(Q.z[2] == 0.30);
+    CHECK(sim->measure().free_surface_count == 2);
+    CHECK(sim->stability().stable);
+}
+
+// ---- 5. determinism --------------------------------------------------------------------
+
+TEST_CASE("the same input gives bit-identical results", "[determinism]") {
+    for (int threads : {1, 2}) {
+        Settings s = dam_break(0.0146, 0.15);
+        s.threads = threads;
+        auto a = make(s);
+        auto b = make(s);
+        long steps = 0, differing_rows = 0;
+        bool more_a = true, more_b = true;
+        while (more_a && more_b) {
+            more_a = a->step();
+            more_b = b->step();
+            ++steps;
+            if (!same_row(a->measure(), b->measure())) ++differing_rows;
+        }
+        INFO("threads = " << threads << ", " << steps << " steps");
+        CHECK(more_a == more_b);
+        CHECK(a->step_count() == b->step_count());
+        CHECK(differing_rows == 0);
+        const Particles& pa = a->particles();
+        const Particles& pb = b->particles();
+        REQUIRE(pa.size() == pb.size());
+        long differing = 0;
+        for (size_t i = 0; i < pa.size(); ++i)
+            differing += !(same_bits(pa.x[i], pb.x[i]) && same_bits(pa.z[i], pb.z[i]) &&
+                           same_bits(pa.u[i], pb.u[i]) && same_bits(pa.w[i], pb.w[i]) &&
+                           same_bits(pa.p[i], pb.p[i]) && pa.flags[i] == pb.flags[i]);
+        CHECK(differing == 0);
+        CHECK(steps > 100);
+    }
+}
+
+// ---- 6. instability detection and the end time -----------------------------------------
+
+TEST_CASE("instability is detected, recorded and stops the run", "[stability]") {
+    SECTION("an absurd fixed time step") {
+        Settings s = dam_break(0.0146, 1.0);
+        s.time.dt = 0.05;
+        auto sim = make(s);
+        long steps = 0;
+        while (sim->step()) ++steps;
+        const Stability st = sim->stability();
+        INFO("stopped at t = " << sim->time() << " after " << sim->step_count()
+                               << " steps: stable_until " << st.stable_until << ", reason '"
+                               << st.reason << "'");
+        REQUIRE_FALSE(st.stable);
+        CHECK_FALSE(st.reason.empty());
+        CHECK(st.stable_until < s.time.end);
+        CHECK(st.stable_until >= 0);
+        CHECK(sim->finished());
+        // It stopped at the step that went unstable: one step past stable_until.
+        CHECK(sim->time() < s.time.end - 1e-9);
+        CHECK(sim->time() == Approx(st.stable_until + 0.05).margin(1e-12));
+        // Further calls do nothing.
+        const double t = sim->time();
+        const long n = sim->step_count();
+        CHECK_FALSE(sim->step());
+        CHECK(sim->time() == t);
+        CHECK(sim->step_count() == n);
+
+        SECTION("with stop_when_unstable = false it runs on to the end, still unstable") {
+            Settings s2 = s;
+            s2.stability.stop_when_unstable = false;
+            auto sim2 = make(s2);
+            while (sim2->step()) {}
+            const Stability st2 = sim2->stability();
+            CHECK(sim2->finished());
+            CHECK(sim2->time() == Approx(s2.time.end).margin(1e-12));
+            CHECK(sim2->step_count() == 20);  // 1.0 / 0.05
+            CHECK_FALSE(st2.stable);
+            // The record is of the first instability, as in the run that stopped.
+            CHECK(st2.stable_until == st.stable_until);
+            CHECK(st2.reason == st.reason);
+            // The fixed step's Courant number is reported (C is taken from the velocity at
+            // the start of each step, so the first step, from rest, never counts).
+            CHECK(sim2->limit_violations() > 0);
+            CHECK(sim2->max_courant() > s2.time.courant);
+        }
+    }
+
+    SECTION("a fixed time step too large for the flow that develops") {
+        // measured (L/10, dt = 0.01 s): fine at first, then the mechanical energy grows
+        // 34 % above its initial value; stable_until 0.17 s.
+        Settings s = dam_break(0.0146, 1.0);
+        s.time.dt = 0.01;
+        auto sim = make(s);
+        while (sim->step()) {}
+        const Stability st = sim->stability();
+        INFO("stopped at t = " << sim->time() << ": stable_until " << st.stable_until
+                               << ", reason '" << st.reason << "', violations "
+                               << sim->limit_violations() << ", max C " << sim->max_courant());
+        REQUIRE_FALSE(st.stable);
+        CHECK(st.stable_until > 0.05);
+        CHECK(st.stable_until < 0.5);
+        CHECK_FALSE(st.reason.empty());
+        CHECK(sim->time() == Approx(st.stable_until + 0.01).margin(1e-12));
+        CHECK(sim->limit_violations() > 0);
+        CHECK(sim->max_courant() > s.time.courant);
+    }
+
+    SECTION("an energy-growth threshold below the start-up transient") {
+        // The dam break's mechanical energy rises by ~0.2 % in its first 0.05 s (measured:
+        // +0.26 % at L/10); a threshold of 0.01 % catches that.
+        Settings s = dam_break(0.0146, 0.3);
+        s.stability.max_energy_growth = 1e-4;
+        auto sim = make(s);
+        while (sim->step()) {}
+        const Stability st = sim->stability();
+        INFO("t = " << sim->time() << ", stable_until " << st.stable_until << ", '" << st.reason
+                    << "'");
+        REQUIRE_FALSE(st.stable);
+        CHECK(st.reason.find("energy") != std::string::npos);
+        CHECK(st.stable_until < s.time.end);
+        CHECK(sim->time() < s.time.end);
+        CHECK(sim->time() > st.stable_until);
+        CHECK(sim->time() == Approx(st.stable_until + sim->last_dt()).margin(1e-12));
+    }
+
+    SECTION("a stable run reports stable_until = its time") {
+        Settings s = dam_break(0.0146, 0.05);
+        auto sim = make(s);
+        while (sim->step()) {}
+        CHECK(sim->stability().stable);
+        CHECK(sim->stability().reason.empty());
+        CHECK(sim->stability().stable_until == Approx(sim->time()).margin(1e-12));
+    }
+}
+
+TEST_CASE("the run never steps past time.end and ends on it exactly", "[stability]") {
+    const double end = 0.1234;
+
+    SECTION("fixed dt 0.001") {
+        Settings s = dam_break(0.0146, end);
+        s.time.dt = 0.001;
+        auto sim = make(s);
+        double t_prev = 0, largest = 0;
+        bool past = false;
+        while (sim->step()) {
+            past = past || sim->time() > end;
+            largest = std::max(largest, sim->last_dt());
+            CHECK(sim->time() > t_prev);
+            t_prev = sim->time();
+        }
+        INFO("t = " << sim->time() << ", steps " << sim->step_count() << ", last dt "
+                    << sim->last_dt());
+        CHECK_FALSE(past);
+        CHECK(std::abs(sim->time() - end) <= 1e-12);
+        CHECK(sim->time() <= end * (1 + 1e-15));
+        CHECK(largest <= 0.001 * (1 + 1e-12));  // no step longer than the fixed one
+        // The fewest steps that cover 0.1234 s with steps <= 0.001 s.
+        CHECK(sim->step_count() == static_cast<long>(std::ceil(end / 0.001)));
+        CHECK(sim->stability().stable);
+        CHECK(sim->finished());
+        CHECK_FALSE(sim->step());
+        CHECK(std::abs(sim->time() - end) <= 1e-12);
+    }
+
+    SECTION("Courant-limited step") {
+        Settings s = dam_break(0.0146, end);
+        auto sim = make(s);
+        bool past = false;
+        double smallest = INFINITY, largest = 0;
+        while (sim->step()) {
+            past = past || sim->time() > end;
+            smallest = std::min(smallest, sim->last_dt());
+            largest = std::max(largest, sim->last_dt());
+        }
+        smallest = std::min(smallest, sim->last_dt());
+        INFO("t = " << sim->time() << ", steps " << sim->step_count() << ", dt " << smallest
+                    << " .. " << largest << ", max C " << sim->max_courant());
+        CHECK_FALSE(past);
+        CHECK(std::abs(sim->time() - end) <= 1e-12);
+        CHECK(sim->stability().stable);
+        CHECK(sim->limit_violations() == 0);
+        CHECK(sim->max_courant() <= s.time.courant * (1 + 1e-9));
+        // No sliver of a last step: the steps left are evened out (engine comment: within
+        // 10 % of the chosen step), so the smallest step is a sizeable part of the others.
+        CHECK(smallest > 0.3 * largest);
+    }
+
+    SECTION("an end time shorter than one step") {
+        Settings s = dam_break(0.0146, 1e-4);
+        s.time.dt = 0.001;
+        auto sim = make(s);
+        CHECK_FALSE(sim->step());  // one step, and that is the end
+        CHECK(sim->step_count() == 1);
+        CHECK(std::abs(sim->time() - 1e-4) <= 1e-16);
+    }
+}
+
+// ---- 7. validation ---------------------------------------------------------------------
+
+TEST_CASE("validate names every bad field and create refuses", "[validate]") {
+    const Limits limits;
+    SECTION("the presets' defaults are valid") {
+        CHECK(Simulation::validate(Settings{}, limits).empty());
+    }
+    SECTION("one bad field at a time") {
+        struct Case {
+            const char* field;
+            void (*spoil)(Settings&, Limits&);
+            const char* says;  // a word the message must contain ("" for any)
+        };
+        const Case cases[] = {
+            {"particle_spacing", [](Settings& s, Limits&) { s.particle_spacing = -0.01; }, ""},
+            {"particle_spacing", [](Settings& s, Limits&) { s.particle_spacing = 0; }, ""},
+            {"output.gauges[1]", [](Settings& s, Limits&) { s.output.gauges = {0.1, 0.7, 0.2}; },
+             "outside"},
+            {"output.gauges[0]", [](Settings& s, Limits&) { s.output.gauges = {-0.01}; }, "outside"},
+            {"particle_spacing",
+             [](Settings& s, Limits& l) { s.particle_spacing = 0.0073; l.max_particles = 1000; },
+             "too large"},
+            {"time.end", [](Settings& s, Limits& l) { s.time.end = 61; l.max_end_time = 60; },
+             "too long"},
+            {"time.end", [](Settings& s, Limits&) { s.time.end = -1; }, ""},
+            {"kernel", [](Settings& s, Limits&) { s.mps.kernel = "KF7"; }, "KF7"},
+            {"time.dt", [](Settings& s, Limits&) { s.time.dt = 0.0; }, ""},
+            {"geometry.column_height",
+             [](Settings& s, Limits&) { s.geometry.column_height = 0.5; }, ""},
+            {"mps.surface_threshold", [](Settings& s, Limits&) { s.mps.surface_threshold = 1.5; },
+             ""},
+        };
+        for (const Case& c : cases) {
+            Settings s;
+            Limits l;
+            c.spoil(s, l);
+            const std::vector<FieldError> e = Simulation::validate(s, l);
+            INFO("expected an error on " << c.field << "; got:\n" << describe(e));
+            const FieldError* err = find_error(e, c.field);
+            REQUIRE(err != nullptr);
+            CHECK_FALSE(err->message.empty());
+            CHECK(err->message.find(c.says) != std::string::npos);
+            // create() refuses with the same errors.
+            std::vector<FieldError> errors;
+            auto sim = Simulation::create(s, l, &errors);
+            CHECK(sim == nullptr);
+            CHECK(find_error(errors, c.field) != nullptr);
+            CHECK(errors.size() == e.size());
+        }
+    }
+    SECTION("several bad fields are all named") {
+        Settings s;
+        s.mps.kernel = "nope";
+        s.time.end = 1000;
+        s.output.gauges = {0.1, 0.2, 9.0};
+        s.fluid.water_density = -1;
+        const std::vector<FieldError> e = Simulation::validate(s, limits);
+        INFO(describe(e));
+        CHECK(find_error(e, "kernel"));
+        CHECK(find_error(e, "time.end"));
+        CHECK(find_error(e, "output.gauges[2]"));
+        CHECK(find_error(e, "fluid.water_density"));
+        CHECK_FALSE(find_error(e, "output.gauges[0]"));
+        CHECK_FALSE(find_error(e, "output.gauges[1]"));
+    }
+    SECTION("the particle limit is checked against the count the scenario would build") {
+        Settings s;
+        s.particle_spacing = 0.0146;
+        const ParticleCounts c = estimate_particles(s);
+        CHECK(c.water == 10 * 20);
+        CHECK(c.total() == static_cast<long>(build_scenario(s).size()));
+        Limits tight;
+        tight.max_particles = c.total();
+        CHECK(Simulation::validate(s, tight).empty());
+        tight.max_particles = c.total() - 1;
+        CHECK(find_error(Simulation::validate(s, tight), "particle_spacing"));
+    }
+}
