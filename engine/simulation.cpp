@@ -179,6 +179,10 @@ struct Simulation::Impl {
     double skin = 0, search_radius = 0;
     LatticeConstants lat;
     double lap_coef = 0;  // 2d / (lambda n0_laplacian)
+    // |sum_j (r_j - r_i)/r_ij w_ij| of a particle on a flat surface of the lattice, and the
+    // fraction of it above which a low-density particle counts as surface.
+    double m_flat = 0;
+    static constexpr double kAsymmetry = 0.2;
 
     NeighborGrid grid;
     std::vector<double> x_built, z_built;
@@ -253,6 +257,17 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
     lat.n0_laplacian = sl.n0;
     lat.lambda = sl.lambda;
     lap_coef = 2.0 * d / (sl.lambda * sl.n0);
+    {
+        const int m = static_cast<int>(std::ceil(s.mps.radius_number_density)) + 1;
+        double mz = 0;
+        for (int a = -m; a <= m; ++a)
+            for (int c = -m; c <= 0; ++c) {
+                if (a == 0 && c == 0) continue;
+                const double r = l0 * std::sqrt(double(a * a + c * c));
+                if (r < re_n) mz += c * l0 / r * kernel->w(r, re_n);
+            }
+        m_flat = std::abs(mz);
+    }
     // Verlet skin: the list holds pairs within re_max + skin and is rebuilt once any
     // particle has moved skin / 2 since the last build.
     skin = 0.6 * l0;
@@ -522,10 +537,19 @@ void Simulation::Impl::number_density() {
             continue;
         }
         double ni = 0, n_water = 0, rho_sum = 0, w_fluid = 0;
-        for_each_neighbour(nd, i, [&](int j, double, double, double r2) {
-            const double wij = kernel->w(std::sqrt(r2), re_n);
+        double mx = 0, mz = 0, mwx = 0, mwz = 0;  // sum of (r_j - r_i)/r_ij w_ij
+        for_each_neighbour(nd, i, [&](int j, double dx, double dz, double r2) {
+            const double r = std::sqrt(r2);
+            const double wij = kernel->w(r, re_n);
             ni += wij;
-            if (P.kind[j] != Kind::Air) n_water += wij;
+            const double f = r > 0 ? wij / r : 0.0;
+            mx += dx * f;
+            mz += dz * f;
+            if (P.kind[j] != Kind::Air) {
+                n_water += wij;
+                mwx += dx * f;
+                mwz += dz * f;
+            }
             if (is_fluid(P.kind[j])) {
                 rho_sum += P.rho[j] * wij;
                 w_fluid += wij;
@@ -537,8 +561,13 @@ void Simulation::Impl::number_density() {
         if (two_phase && is_fluid(P.kind[i]))
             rho_s[i] = (P.rho[i] * n0 + rho_sum) / (n0 + w_fluid);
         P.n[i] = ni;
-        dirichlet[i] = ni < beta * n0;
-        const bool surface = P.kind[i] == Kind::Water ? n_water < beta * n0 : dirichlet[i];
+        // A low number density marks the surface only where the neighbours also sit to
+        // one side: interior particles of a momentarily sparse region keep their row.
+        dirichlet[i] = ni < beta * n0 && std::hypot(mx, mz) > kAsymmetry * m_flat;
+        const bool surface =
+            P.kind[i] == Kind::Water
+                ? n_water < beta * n0 && std::hypot(mwx, mwz) > kAsymmetry * m_flat
+                : dirichlet[i];
         if (surface) P.flags[i] |= kFreeSurface;
     }
 }
