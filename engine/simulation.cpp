@@ -563,11 +563,15 @@ void Simulation::Impl::number_density() {
         P.n[i] = ni;
         // A low number density marks the surface only where the neighbours also sit to
         // one side: interior particles of a momentarily sparse region keep their row.
-        dirichlet[i] = ni < beta * n0 && std::hypot(mx, mz) > kAsymmetry * m_flat;
+        // A particle with under half the lattice's density is surface in any case (a
+        // lone particle has no asymmetry to measure).
+        auto is_surface = [&](double nd, double ax_, double az_) {
+            return nd < beta * n0 &&
+                   (nd < 0.5 * n0 || std::hypot(ax_, az_) > kAsymmetry * m_flat);
+        };
+        dirichlet[i] = is_surface(ni, mx, mz);
         const bool surface =
-            P.kind[i] == Kind::Water
-                ? n_water < beta * n0 && std::hypot(mwx, mwz) > kAsymmetry * m_flat
-                : dirichlet[i];
+            P.kind[i] == Kind::Water ? is_surface(n_water, mwx, mwz) : dirichlet[i];
         if (surface) P.flags[i] |= kFreeSurface;
     }
 }
