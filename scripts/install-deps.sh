@@ -3,8 +3,13 @@
 # Usage: scripts/install-deps.sh [--browser]   (--browser adds chromium for the viewer tests)
 set -euo pipefail
 PKGS=(libeigen3-dev libsuitesparse-dev libcpp-httplib-dev nlohmann-json3-dev
-      libsqlite3-dev catch2 cmake g++ pkg-config make)
-if [[ "${1:-}" == "--browser" ]]; then PKGS+=(chromium nodejs npm); fi
+      libsqlite3-dev catch2 cmake g++ pkg-config make curl)
+# --browser: what the viewer's browser tests need (Node.js only if none is installed).
+if [[ "${1:-}" == "--browser" ]]; then
+  PKGS+=(chromium)
+  command -v node >/dev/null 2>&1 || PKGS+=(nodejs)
+  command -v npm >/dev/null 2>&1 || PKGS+=(npm)
+fi
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -3,7 +3,7 @@
 # every test (ctest: the Catch2 suites, then the browser tests when present).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/install-deps.sh
+scripts/install-deps.sh --browser
 scripts/build.sh
 cd build
 ctest --output-on-failure --timeout 900 -j1
