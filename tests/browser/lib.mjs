@@ -33,12 +33,13 @@ export function freePort() {
 }
 
 /**
- * Starts mps-server; resolves {url, stop, dataDir, log()} once it prints its
- * "listening on http://HOST:PORT" line. stop() kills it and removes the data dir.
+ * Starts mps-server; resolves {url, stop, crashAndRestart, dataDir, log()} once it prints
+ * its "listening on http://HOST:PORT" line. stop() ends it (SIGTERM) and removes the data
+ * dir; crashAndRestart() kills it (SIGKILL) and starts a new one on the same data dir.
  */
-export async function startServer({ workers = 2, extraArgs = [] } = {}) {
+export async function startServer({ workers = 2, extraArgs = [], dataDir = null } = {}) {
   if (!existsSync(serverBin)) throw new Error(`mps-server not found at ${serverBin} (set MPS_SERVER_BIN)`);
-  const dataDir = mkdtempSync(join(tmpdir(), "mps-browser-"));
+  dataDir = dataDir || mkdtempSync(join(tmpdir(), "mps-browser-"));
   const port = await freePort();
   const args = ["--host", "127.0.0.1", "--port", String(port), "--data", dataDir,
     "--web", webDir, "--workers", String(workers), ...extraArgs];
@@ -66,7 +67,13 @@ export async function startServer({ workers = 2, extraArgs = [] } = {}) {
     }
     rmSync(dataDir, { recursive: true, force: true });
   };
-  return { url, stop, dataDir, log: () => output };
+  const crashAndRestart = async () => {
+    const exited = new Promise((r) => child.once("exit", r));
+    child.kill("SIGKILL");
+    await exited;
+    return startServer({ workers, extraArgs, dataDir });
+  };
+  return { url, stop, crashAndRestart, dataDir, log: () => output };
 }
 
 /**

@@ -1,0 +1,431 @@
+// viewer.test.mjs: the viewer (web/) in a real browser against the real mps-server.
+//
+//   cd tests/browser && npm ci && MPS_SERVER_BIN=../../build/bin/mps-server node --test
+//
+// Starts mps-server on a free loopback port with a temporary data dir and one worker,
+// drives headless Debian chromium (playwright-core, /usr/bin/chromium) through the page,
+// reads pixels from screenshots of the canvases, and fails on any console error other than
+// the one 422 the bad-field check provokes on purpose. Screenshots of each state go to
+// tests/browser/artifacts/ (or $MPS_ARTIFACTS) for CI to keep.
+
+import { test, before, after } from "node:test";
+import assert from "node:assert/strict";
+import { mkdirSync, readFileSync } from "node:fs";
+import { join } from "node:path";
+import {
+  startServer, launchBrowser, apiJson, waitForJob, decodePng, countDiffering,
+  SMALL_PARAMS, repoRoot, webDir,
+} from "./lib.mjs";
+
+const artifacts = process.env.MPS_ARTIFACTS || join(repoRoot, "tests", "browser", "artifacts");
+mkdirSync(artifacts, { recursive: true });
+
+const BACKGROUND = [246, 247, 249];  // web/renderer.js BACKGROUND
+const WATER = [36, 112, 204];        // web/colour.js CATEGORY.water
+const PLOT_BLUE = [31, 95, 168];     // web/jobview.js BLUE
+const PLOT_ORANGE = [217, 72, 15];   // web/jobview.js ORANGE
+const SERVER_ARGS = ["--max-end-time", "120"];
+// A job that runs for half a minute (one worker: a second one waits in the queue).
+const LONG_JOB = {
+  preset: "dam-break",
+  params: { particle_spacing: SMALL_PARAMS.particle_spacing, time: { end: 30 }, output: { frame_interval: 0.05 } },
+};
+
+let server, browser, page;
+const consoleErrors = [];
+let expectedErrors = 0;  // resource errors the test provokes itself (the 422)
+
+before(async () => {
+  server = await startServer({ workers: 1, extraArgs: SERVER_ARGS });
+  browser = await launchBrowser({ viewport: { width: 1280, height: 1000 } });
+  page = browser.context.pages()[0] || await browser.context.newPage();
+  page.on("console", (msg) => {
+    if (msg.type() === "error") consoleErrors.push({ text: msg.text(), url: msg.location().url });
+  });
+  page.on("pageerror", (err) => consoleErrors.push({ text: `uncaught: ${err.message}` }));
+});
+
+after(async () => {
+  if (browser) await browser.close();
+  if (server) await server.stop();
+});
+
+const base = () => server.url;
+
+/** Screenshot of an element, decoded (device scale 1: pixels are CSS pixels). */
+async function pixels(selector) {
+  return decodePng(await page.locator(selector).screenshot());
+}
+
+function near(rgb, target, tol = 40) {
+  return Math.abs(rgb[0] - target[0]) + Math.abs(rgb[1] - target[1]) + Math.abs(rgb[2] - target[2]) <= tol;
+}
+
+function countColour(img, target, tol = 40) {
+  let n = 0;
+  for (let i = 0; i < img.width * img.height; i++) {
+    const p = [img.data[4 * i], img.data[4 * i + 1], img.data[4 * i + 2]];
+    if (near(p, target, tol)) n++;
+  }
+  return n;
+}
+
+async function openJob(id, extra = "") {
+  await page.goto(`${base()}/?job=${id}${extra}`);
+  await page.locator("#job-view").waitFor({ state: "visible" });
+}
+
+async function waitForFrames(count) {
+  await page.waitForFunction((n) => {
+    const p = window.mpsViewer.jobView.player;
+    return p.times.length >= n && p.frames[p.current] !== undefined;
+  }, count, { timeout: 30000 });
+  // Let the drawing happen (requestAnimationFrame).
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+}
+
+/** The canvas rectangle (CSS px) of a world box, from the player's own mapping. */
+async function worldRect(x0, z0, x1, z1) {
+  return page.evaluate(([a, b, c, d]) => {
+    const p = window.mpsViewer.jobView.player;
+    const p0 = p.toCanvasCss(a, d), p1 = p.toCanvasCss(c, b);
+    return { x0: p0.left, y0: p0.top, x1: p1.left, y1: p1.top };
+  }, [x0, z0, x1, z1]);
+}
+
+/** Checks the particle picture of frame 0 of the small dam break coloured by phase. */
+async function checkWaterColumn(label) {
+  await page.selectOption("#p-field", "phase");
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  const job = await page.evaluate(() => window.mpsViewer.jobView.job);
+  const a = job.params.geometry.column_width, hgt = job.params.geometry.column_height;
+  const L = job.params.geometry.tank_length, H = job.params.geometry.tank_height;
+  const img = await pixels("#particles");
+  // The canvas keeps the tank's aspect ratio (walls included, one l0 of margin).
+  const bounds = await page.evaluate(() => window.mpsViewer.jobView.player.listing.bounds);
+  const l0 = job.params.particle_spacing;
+  const aspect = (bounds.xmax - bounds.xmin + 2 * l0) / (bounds.zmax - bounds.zmin + 2 * l0);
+  assert.ok(Math.abs(img.width / img.height - aspect) < 0.02 * aspect,
+    `${label}: canvas ${img.width}x${img.height} is not at the aspect ratio ${aspect.toFixed(3)}`);
+  // Inside the initial column: water-coloured particles cover most of the area.
+  const water = await worldRect(0.1 * a, 0.1 * hgt, 0.9 * a, 0.9 * hgt);
+  let blue = 0, total = 0;
+  for (let y = Math.ceil(water.y0); y < water.y1; y++) {
+    for (let x = Math.ceil(water.x0); x < water.x1; x++) {
+      total++;
+      if (near(img.at(x, y), WATER, 60)) blue++;
+    }
+  }
+  assert.ok(total > 500, `${label}: water rectangle too small (${total} px)`);
+  assert.ok(blue / total > 0.45, `${label}: only ${(100 * blue / total).toFixed(1)} % of the column is water-coloured`);
+  // Right of the column, above the floor, the tank is empty at t = 0.
+  const empty = await worldRect(a + 0.1 * (L - a), 0.15 * H, L - 0.1 * (L - a), 0.9 * H);
+  const drawn = countDiffering(img, empty, BACKGROUND, 30);
+  assert.ok(drawn.total > 500 && drawn.fraction < 0.01,
+    `${label}: ${(100 * drawn.fraction).toFixed(1)} % of the empty part of the tank is drawn on`);
+  // The floor (walls, grey) is drawn, and not in the water colour.
+  const floor = await worldRect(0.2 * L, -2.5 * l0, 0.8 * L, -0.5 * l0);
+  const floorDrawn = countDiffering(img, floor, BACKGROUND, 30);
+  assert.ok(floorDrawn.fraction > 0.4, `${label}: the floor walls are not drawn (${floorDrawn.fraction})`);
+  return img;
+}
+
+let smallJob;
+
+test("submits a small job through the form and opens it", async () => {
+  await page.goto(`${base()}/`);
+  await page.locator('#f-preset option[value="dam-break"]').waitFor({ state: "attached" });
+  await page.selectOption("#f-preset", "dam-break");
+  await page.fill("#f-l0", String(SMALL_PARAMS.particle_spacing));
+  await page.fill("#f-end", String(SMALL_PARAMS.time.end));
+  await page.selectOption("#f-kernel", "KF2");
+  await page.click("#f-submit");
+  await page.waitForURL(/\?job=[0-9a-f]+/, { timeout: 10000 });
+  const id = new URL(page.url()).searchParams.get("job");
+  // The list shows the job too.
+  await page.locator(`#job-list li[data-job="${id}"]`).waitFor({ timeout: 10000 });
+  await page.waitForFunction(() => {
+    const j = window.mpsViewer.jobView.job;
+    return j && !["queued", "running"].includes(j.status);
+  }, null, { timeout: 60000 });
+  smallJob = await page.evaluate(() => window.mpsViewer.jobView.job);
+  assert.equal(smallJob.status, "succeeded");
+  assert.equal(smallJob.params.kernel, "KF2");
+  assert.equal(smallJob.params.particle_spacing, SMALL_PARAMS.particle_spacing);
+  assert.equal(await page.textContent("#job-status"), "succeeded");
+  assert.match(await page.textContent("#job-state"), /Finished: stable/);
+  const listing = (await apiJson(base(), `/api/jobs/${id}/frames`)).body;
+  await waitForFrames(listing.count);
+  assert.equal(await page.textContent("#p-frame"), `frame 1 / ${listing.count}`);
+});
+
+test("the canvas shows particles where the water is (WebGL and 2D)", async () => {
+  const renderer = await page.getAttribute("#particles", "data-renderer");
+  const img = await checkWaterColumn(`renderer ${renderer}`);
+  await page.screenshot({ path: join(artifacts, `player-frame0-${renderer}.png`) });
+  assert.ok(img.width > 300);
+  await openJob(smallJob.id, "&renderer=2d");
+  await waitForFrames(1);
+  assert.equal(await page.getAttribute("#particles", "data-renderer"), "2d");
+  await checkWaterColumn("renderer 2d");
+  // Back to the default renderer for what follows.
+  await openJob(smallJob.id);
+  await waitForFrames(1);
+});
+
+test("playback advances the simulated time and the picture", async () => {
+  await page.selectOption("#p-field", "phase");
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  const before = await pixels("#particles");
+  const t0 = Number(await page.getAttribute("#p-time", "data-t"));
+  assert.equal(t0, 0);
+  await page.selectOption("#p-speed", "0.25");
+  await page.click("#p-play");
+  assert.equal(await page.textContent("#p-play"), "Pause");
+  await page.waitForFunction(() => Number(document.querySelector("#p-time").dataset.t) > 0.05, null, { timeout: 10000 });
+  // Space (outside form fields) pauses.
+  await page.locator("#particles").click();
+  await page.keyboard.press("Space");
+  assert.equal(await page.textContent("#p-play"), "Play");
+  const t1 = Number(await page.getAttribute("#p-time", "data-t"));
+  assert.ok(t1 > 0.05, `time shown ${t1}`);
+  assert.match(await page.textContent("#p-time"), /^t = 0\.\d{3} s$/);
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  const after = await pixels("#particles");
+  let changed = 0;
+  for (let i = 0; i < before.data.length; i += 4) {
+    if (Math.abs(before.data[i] - after.data[i]) + Math.abs(before.data[i + 2] - after.data[i + 2]) > 40) changed++;
+  }
+  assert.ok(changed > 500, `only ${changed} pixels changed between t = 0 and t = ${t1}`);
+  // Stepping with the keyboard and the buttons.
+  const k = await page.evaluate(() => window.mpsViewer.jobView.player.current);
+  await page.keyboard.press("ArrowRight");
+  assert.equal(await page.evaluate(() => window.mpsViewer.jobView.player.current), k + 1);
+  await page.click("#p-first");
+  assert.equal(await page.getAttribute("#p-time", "data-t"), "0");
+  await page.click("#p-last");
+  const last = await page.evaluate(() => window.mpsViewer.jobView.player.times.length - 1);
+  assert.equal(await page.evaluate(() => window.mpsViewer.jobView.player.current), last);
+  // The .vtp link follows the frame shown.
+  assert.equal(await page.getAttribute("#dl-vtp", "href"), `/api/jobs/${smallJob.id}/frames/${last}.vtp`);
+  await page.selectOption("#p-field", "pressure");
+  await page.screenshot({ path: join(artifacts, "player-last-frame.png") });
+});
+
+test("plots are drawn from the statistics (pixels), with the Martin & Moyce points", async () => {
+  await page.locator("#plot-fs").scrollIntoViewIfNeeded();
+  const fs = await pixels("#plot-fs");
+  assert.ok(countColour(fs, PLOT_BLUE, 30) > 150, "no free-surface curve drawn");
+  const front = await pixels("#plot-front");
+  assert.ok(countColour(front, PLOT_BLUE, 30) > 100, "no front curve drawn");
+  assert.ok(countColour(front, PLOT_ORANGE, 40) > 60, "no Martin & Moyce points drawn");
+  for (const id of ["#plot-height", "#plot-ke"]) {
+    assert.ok(countColour(await pixels(id), PLOT_BLUE, 30) > 100, `no curve in ${id}`);
+  }
+  // The copies of the reference data under web/ are the ones in tests/data.
+  for (const f of ["martin_moyce_1952_front.csv", "paper_table3_stable_duration.csv"]) {
+    assert.equal(readFileSync(join(webDir, "data", f), "utf8"), readFileSync(join(repoRoot, "tests", "data", f), "utf8"), f);
+  }
+});
+
+test("downloads: stats CSV, the current frame as .vtp, the archive", async () => {
+  const hrefs = await page.evaluate(() => ["#dl-stats", "#dl-vtp", "#dl-archive"].map((s) => document.querySelector(s).getAttribute("href")));
+  assert.deepEqual(hrefs.map((h) => h.replace(/\d+\.vtp$/, "K.vtp")), [
+    `/api/jobs/${smallJob.id}/stats?format=csv`, `/api/jobs/${smallJob.id}/frames/K.vtp`, `/api/jobs/${smallJob.id}/archive`]);
+  const csv = await page.request.get(base() + hrefs[0]);
+  assert.equal(csv.status(), 200);
+  assert.match((await csv.text()).split("\n")[0], /^t,step,dt,free_surface_count,front_x,column_height,kinetic_energy/);
+  const vtp = await page.request.get(base() + hrefs[1]);
+  assert.equal(vtp.status(), 200);
+  assert.match((await vtp.body()).subarray(0, 200).toString("latin1"), /<VTKFile type="PolyData"/);
+  const tar = await page.request.get(base() + hrefs[2]);
+  assert.equal(tar.status(), 200);
+  assert.equal((await tar.body()).subarray(257, 262).toString("latin1"), "ustar");
+});
+
+test("a bad field value shows the server's own message next to the field", async () => {
+  await page.goto(`${base()}/`);
+  await page.locator('#f-preset option[value="dam-break"]').waitFor({ state: "attached" });
+  await page.fill("#f-l0", "-0.01");
+  await page.fill("#f-end", "soon");
+  // What the server says about the same body.
+  const params = await page.evaluate(() => {
+    const f = document.querySelector("#job-form");
+    return { kernel: f.querySelector("#f-kernel").value, model: f.querySelector("#f-model").value };
+  });
+  const direct = await apiJson(base(), "/api/jobs", {
+    method: "POST",
+    body: { preset: "dam-break", params: { particle_spacing: -0.01, time: { end: "soon" }, kernel: params.kernel } },
+  });
+  assert.equal(direct.status, 422);
+  const expected = Object.fromEntries(direct.body.errors.map((e) => [e.field, e.message]));
+  assert.ok(expected.particle_spacing && expected["time.end"], JSON.stringify(direct.body));
+  expectedErrors++;  // chromium logs the 422 response as a console error
+  await page.click("#f-submit");
+  await page.locator("#f-l0-err").waitFor({ state: "visible" });
+  assert.equal(await page.textContent("#f-l0-err"), expected.particle_spacing);
+  assert.equal(await page.textContent("#f-end-err"), expected["time.end"]);
+  assert.equal(await page.getAttribute("#f-l0", "aria-invalid"), "true");
+  assert.ok(page.url().endsWith("/"), "a rejected job must not navigate");
+  await page.locator(".sidebar").screenshot({ path: join(artifacts, "form-errors.png") });
+  // Fixing the values clears the messages on the next submission.
+  await page.fill("#f-l0", String(SMALL_PARAMS.particle_spacing));
+  await page.fill("#f-end", "0.05");
+  await page.click("#f-submit");
+  await page.waitForURL(/\?job=/);
+  assert.equal(await page.isVisible("#f-l0-err"), false);
+  await waitForJob(base(), new URL(page.url()).searchParams.get("job"));
+});
+
+test("eddy viscosity (read from the .vtp) colours a mixing-length run", async () => {
+  const { body: job } = await apiJson(base(), "/api/jobs", {
+    method: "POST", body: { preset: "dam-break", params: { ...SMALL_PARAMS, turbulence: { model: "mixing-length" } } },
+  });
+  await waitForJob(base(), job.id);
+  await openJob(job.id);
+  await waitForFrames(2);
+  assert.equal(await page.isDisabled('#p-field option[value="eddy"]'), false);
+  await page.click("#p-next");
+  await page.click("#p-next");
+  await page.selectOption("#p-field", "eddy");
+  await page.waitForFunction(() => {
+    const p = window.mpsViewer.jobView.player;
+    return p.frames[p.current] && p.frames[p.current].nu_t;
+  }, null, { timeout: 10000 });
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  assert.match(await page.textContent("#colourbar .bar-title"), /Eddy viscosity .*\(m²\/s\)/);
+  const nu = await page.evaluate(() => {
+    const p = window.mpsViewer.jobView.player, f = p.frames[p.current];
+    let max = 0;
+    for (let i = 0; i < f.n; i++) if (f.kind[i] === 0) max = Math.max(max, f.nu_t[i]);
+    return max;
+  });
+  assert.ok(nu > 0, "the mixing-length run has no eddy viscosity in its .vtp");
+  const img = await pixels("#particles");
+  const rect = await worldRect(0, 0, job.params.geometry.tank_length, job.params.geometry.column_height);
+  assert.ok(countDiffering(img, rect, BACKGROUND, 30).fraction > 0.1, "no particles drawn");
+  // A laminar run offers no eddy viscosity.
+  await openJob(smallJob.id);
+  await waitForFrames(1);
+  assert.equal(await page.isDisabled('#p-field option[value="eddy"]'), true);
+});
+
+test("an unstable run is marked on the timeline and the plots", async () => {
+  // One solver iteration cannot converge: the run is unstable at its first step.
+  const { body: job } = await apiJson(base(), "/api/jobs", {
+    method: "POST",
+    body: { preset: "dam-break", params: { ...SMALL_PARAMS, solver: { max_iterations: 1 }, stability: { stop_when_unstable: false } } },
+  });
+  const done = await waitForJob(base(), job.id);
+  assert.equal(done.status, "succeeded");
+  assert.equal(done.result.stable, false);
+  await openJob(job.id);
+  await page.locator("#job-state.unstable").waitFor();
+  assert.equal(await page.textContent("#job-status"), "unstable");
+  assert.match(await page.textContent("#job-state"), /went unstable at t = /);
+  await page.locator("#p-unstable").waitFor({ state: "visible" });
+  assert.match(await page.textContent("#p-unstable"), /^unstable from t = \d/);
+  const timeline = await pixels("#p-timeline");
+  assert.ok(countColour(timeline, [201, 42, 42], 60) > 5, "no stable_until marker on the timeline");
+  await page.screenshot({ path: join(artifacts, "state-unstable.png") });
+});
+
+test("queued, running and cancelled jobs say so; frames appear while running", async () => {
+  const a = await apiJson(base(), "/api/jobs", { method: "POST", body: LONG_JOB });
+  const b = await apiJson(base(), "/api/jobs", { method: "POST", body: LONG_JOB });
+  assert.equal(a.status, 201, JSON.stringify(a.body));
+  assert.equal(b.status, 201, JSON.stringify(b.body));
+  const running = a.body, queued = b.body;
+  await openJob(queued.id);
+  await page.locator("#job-state.queued").waitFor();
+  assert.equal(await page.textContent("#job-status"), "queued");
+  assert.equal(await page.isVisible("#job-cancel"), true);
+  await page.screenshot({ path: join(artifacts, "state-queued.png") });
+  await page.click("#job-cancel");
+  await page.locator("#job-state.cancelled").waitFor();
+  assert.equal(await page.textContent("#job-status"), "cancelled");
+  assert.equal(await page.isVisible("#job-cancel"), false);
+
+  await openJob(running.id);
+  await page.locator("#job-state.running").waitFor({ timeout: 20000 });
+  assert.equal(await page.isVisible("#job-progress"), true);
+  // The listing is polled: the frame count grows while the page stays open.
+  await waitForFrames(2);
+  const n0 = await page.evaluate(() => window.mpsViewer.jobView.player.times.length);
+  await page.waitForFunction((n) => window.mpsViewer.jobView.player.times.length > n + 1, n0, { timeout: 20000 });
+  const progress = Number(await page.getAttribute("#job-progress", "value"));
+  assert.ok(progress >= 0 && progress < 1);
+  await page.screenshot({ path: join(artifacts, "state-running.png") });
+  await page.click("#job-cancel");
+  await page.locator("#job-state.cancelled").waitFor();
+  assert.match(await page.textContent("#job-state"), /Cancelled at t = /);
+  // The frames written before the cancel stay playable.
+  assert.ok(await page.evaluate(() => window.mpsViewer.jobView.player.times.length) > n0);
+  await page.screenshot({ path: join(artifacts, "state-cancelled.png") });
+});
+
+test("study view: kernel x closure table and overlaid free-surface curves", async () => {
+  const { status, body: study } = await apiJson(base(), "/api/studies", {
+    method: "POST",
+    body: {
+      base: { preset: "dam-break", params: { particle_spacing: SMALL_PARAMS.particle_spacing, time: { end: 0.2 } } },
+      vary: { kernel: ["KF1", "KF6"], "turbulence.model": ["none", "constant", "mixing-length"] },
+    },
+  });
+  assert.equal(status, 201, JSON.stringify(study));
+  await page.goto(`${base()}/?study=${study.id}`);
+  await page.locator("#study-view").waitFor({ state: "visible" });
+  await page.waitForFunction(() => document.querySelectorAll('#study-table td a[data-status="succeeded"]').length === 6,
+    null, { timeout: 90000 });
+  const head = await page.$$eval("#study-table thead th", (ths) => ths.map((t) => t.textContent));
+  assert.deepEqual(head.slice(1), ["none", "constant", "mixing-length"]);
+  const rows = await page.$$eval("#study-table tbody th", (ths) => ths.map((t) => t.textContent));
+  assert.deepEqual(rows, ["KF1", "KF6"]);
+  // Every cell is coloured by its stable duration, and shows the paper's value beside it.
+  const cells = await page.$$eval("#study-table td", (tds) => tds.map((td) => ({
+    bg: getComputedStyle(td).backgroundColor, paper: (td.querySelector(".paper") || {}).textContent || "",
+  })));
+  assert.equal(cells.length, 6);
+  for (const c of cells) assert.match(c.bg, /^rgb/);
+  assert.equal(cells[0].paper, "paper: 1.0");
+  assert.equal(cells[5].paper, "paper: > 4");
+  // One curve per closure.
+  await page.waitForFunction(() => window.mpsViewer.studyView.plot.data.series.filter((s) => s.x.length).length === 3,
+    null, { timeout: 20000 });
+  await page.locator("#plot-study").scrollIntoViewIfNeeded();
+  const img = await pixels("#plot-study");
+  for (const colour of [[31, 95, 168], [217, 72, 15], [43, 138, 62]]) {
+    assert.ok(countColour(img, colour, 30) > 80, `no curve of colour ${colour}`);
+  }
+  await page.screenshot({ path: join(artifacts, "study.png"), fullPage: true });
+  // A cell opens its run.
+  await page.click("#study-table tbody tr:first-child td:first-of-type a");
+  await page.waitForURL(/\?job=/);
+  await page.locator("#job-view").waitFor({ state: "visible" });
+});
+
+test("a job cut off by a server crash shows as failed with its error", async () => {
+  const { status, body: job } = await apiJson(base(), "/api/jobs", { method: "POST", body: LONG_JOB });
+  assert.equal(status, 201, JSON.stringify(job));
+  for (let i = 0; i < 100; i++) {
+    const { body } = await apiJson(base(), `/api/jobs/${job.id}`);
+    if (body.status === "running") break;
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  await page.goto("about:blank");
+  server = await server.crashAndRestart();
+  const { body: after } = await apiJson(base(), `/api/jobs/${job.id}`);
+  assert.equal(after.status, "failed");
+  await openJob(job.id);
+  await page.locator("#job-state.failed").waitFor();
+  assert.equal(await page.textContent("#job-status"), "failed");
+  assert.ok((await page.textContent("#job-state .error-text")).includes(after.error));
+  await page.screenshot({ path: join(artifacts, "state-failed.png") });
+});
+
+test("no console errors (besides the 422 provoked above)", () => {
+  const unexpected = consoleErrors.filter((e) => !/status of 422/.test(e.text));
+  const provoked = consoleErrors.length - unexpected.length;
+  assert.deepEqual(unexpected, []);
+  assert.ok(provoked <= expectedErrors, `${provoked} 422 errors, ${expectedErrors} expected`);
+});

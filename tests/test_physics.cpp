@@ -1,0 +1,228 @@
+// tests/test_physics.cpp: the study's physics (method.md sections 6 and 8) against
+// analytic values: strain rate and eddy viscosity of a linear shear flow, the mixing
+// length's profile, the inviscid case, two phases against one, and a study.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+#include <string>
+
+#include "runner.hpp"
+#include "simulation.hpp"
+#include "turbulence/eddy_viscosity.hpp"
+
+using namespace mps;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kL0 = 0.01;
+constexpr int kNx = 30, kNz = 20;  // water lattice, floor at z = 0
+
+// A block of water on the lattice (x, z) = ((i + 0.5) l0, (j + 0.5) l0), no walls, at rest
+// or in the shear u = s z, with gravity off so that only the closure acts.
+Particles shear_block(double s) {
+    Particles p;
+    for (int j = 0; j < kNz; ++j)
+        for (int i = 0; i < kNx; ++i) {
+            p.add(Kind::Water, (i + 0.5) * kL0, (j + 0.5) * kL0, 1000.0, 1e-6);
+            p.u.back() = s * (j + 0.5) * kL0;
+        }
+    return p;
+}
+
+Settings block_settings(TurbulenceModel model) {
+    Settings s;
+    s.particle_spacing = kL0;
+    s.geometry = {kNx * kL0, kNz * kL0, kNx * kL0, 2 * kNz * kL0};
+    s.fluid.gravity = 0;
+    s.turbulence.model = model;
+    s.time.end = 1e-4;
+    s.time.dt = 1e-4;  // one short step: the closure is evaluated on the initial field
+    s.output.gauges = {};
+    s.threads = 1;
+    return s;
+}
+
+// Interior: the gradient's whole support (2.1 l0) lies inside the block.
+bool interior(const Particles& p, size_t i) {
+    const double m = 3 * kL0;
+    return p.x[i] > m && p.x[i] < kNx * kL0 - m && p.z[i] > m && p.z[i] < kNz * kL0 - m;
+}
+
+std::unique_ptr<Simulation> one_step(const Settings& s, Particles p) {
+    std::vector<FieldError> errors;
+    auto sim = Simulation::create_from(s, std::move(p), &errors);
+    REQUIRE(sim);
+    sim->step();
+    return sim;
+}
+
+}  // namespace
+
+TEST_CASE("strain rate J of a linear shear u = s z equals s on interior particles",
+          "[turbulence]") {
+    const double shear = 3.0;  // 1/s
+    Settings s = block_settings(TurbulenceModel::Smagorinsky);
+    auto sim = one_step(s, shear_block(shear));
+    const Particles& p = sim->particles();
+    const double length = s.turbulence.smagorinsky_cs * kL0;
+    int checked = 0;
+    for (size_t i = 0; i < p.size(); ++i) {
+        if (!interior(p, i)) continue;
+        // nu_t = (Cs l0)^2 J, so J = nu_t / (Cs l0)^2.
+        CHECK(p.nu_t[i] / (length * length) == Approx(shear).epsilon(1e-9));
+        ++checked;
+    }
+    CHECK(checked > 100);
+    // The formula itself: pure shear and pure strain.
+    CHECK(strain_rate({0, 2.0, 0, 0}) == Approx(2.0));
+    CHECK(strain_rate({1.0, 0, 0, -1.0}) == Approx(2.0));  // sqrt(2 + 2)
+}
+
+TEST_CASE("the mixing length follows kappa z sqrt(1 - z/H) and vanishes outside (0, H)",
+          "[turbulence]") {
+    const double kappa = 0.41, depth = 0.3;
+    CHECK(mixing_length(0.1, depth, kappa) == Approx(kappa * 0.1 * std::sqrt(1 - 0.1 / depth)));
+    CHECK(mixing_length(0.0, depth, kappa) == 0.0);
+    CHECK(mixing_length(depth, depth, kappa) == 0.0);
+    CHECK(mixing_length(0.4, depth, kappa) == 0.0);
+    CHECK(mixing_length(-0.01, depth, kappa) == 0.0);
+    // Its maximum is at z = 2H/3 (d/dz [z^2 (1 - z/H)] = 0).
+    const double zmax = 2 * depth / 3;
+    CHECK(mixing_length(zmax, depth, kappa) > mixing_length(zmax - 1e-3, depth, kappa));
+    CHECK(mixing_length(zmax, depth, kappa) > mixing_length(zmax + 1e-3, depth, kappa));
+}
+
+TEST_CASE("mixing-length eddy viscosity of a shear flow is kappa^2 z^2 (1 - z/H) s",
+          "[turbulence]") {
+    const double shear = 2.0;
+    Settings s = block_settings(TurbulenceModel::MixingLength);
+    auto sim = one_step(s, shear_block(shear));
+    const Particles& p = sim->particles();
+    const double depth = kNz * kL0;  // the top of the highest particle
+    int checked = 0;
+    for (size_t i = 0; i < p.size(); ++i) {
+        if (!interior(p, i)) continue;
+        const double lm = mixing_length(p.z[i], depth, s.turbulence.kappa);
+        CHECK(p.nu_t[i] == Approx(lm * lm * shear).epsilon(1e-6));
+        ++checked;
+    }
+    CHECK(checked > 100);
+}
+
+TEST_CASE("eddy viscosity is zero in fluid at rest, constant where asked", "[turbulence]") {
+    for (TurbulenceModel m : {TurbulenceModel::MixingLength, TurbulenceModel::Smagorinsky,
+                              TurbulenceModel::Laminar, TurbulenceModel::None}) {
+        auto sim = one_step(block_settings(m), shear_block(0.0));
+        for (double v : sim->particles().nu_t) CHECK(v == 0.0);
+    }
+    Settings s = block_settings(TurbulenceModel::Constant);
+    s.turbulence.eddy_viscosity = 2.5e-4;
+    Particles p = shear_block(0.0);
+    p.add(Kind::Air, 0.5 * kL0, (kNz + 2.5) * kL0, 1.2, 1.5e-5);
+    auto sim = one_step(s, std::move(p));
+    const Particles& q = sim->particles();
+    for (size_t i = 0; i < q.size(); ++i)
+        CHECK(q.nu_t[i] == (q.kind[i] == Kind::Water ? 2.5e-4 : 0.0));
+}
+
+// The statistics of a short coarse dam break, every row.
+static std::vector<StatsRow> dam_break_rows(Settings s) {
+    std::vector<FieldError> errors;
+    auto sim = Simulation::create(s, Limits{}, &errors);
+    REQUIRE(sim);
+    std::vector<StatsRow> rows{sim->measure()};
+    while (sim->step()) rows.push_back(sim->measure());
+    rows.push_back(sim->measure());
+    return rows;
+}
+
+static Settings coarse_dam_break(TurbulenceModel m) {
+    Settings s;
+    s.particle_spacing = 0.0146;  // L/10
+    s.turbulence.model = m;
+    s.time.end = 0.3;
+    s.threads = 1;
+    return s;
+}
+
+TEST_CASE("inviscid runs have no viscous contribution at all", "[turbulence]") {
+    // With turbulence.model = none the molecular viscosity must not matter: a huge one
+    // gives bit-identical statistics. With laminar it must matter.
+    Settings a = coarse_dam_break(TurbulenceModel::None);
+    Settings b = a;
+    b.fluid.water_viscosity = 0.05;
+    const auto ra = dam_break_rows(a), rb = dam_break_rows(b);
+    REQUIRE(ra.size() == rb.size());
+    for (size_t k = 0; k < ra.size(); ++k) {
+        CHECK(ra[k].front_x == rb[k].front_x);
+        CHECK(ra[k].kinetic_energy == rb[k].kinetic_energy);
+    }
+    Settings c = b;
+    c.turbulence.model = TurbulenceModel::Laminar;
+    const auto rc = dam_break_rows(c);
+    CHECK(rc.back().kinetic_energy < 0.9 * ra.back().kinetic_energy);  // viscous damping
+}
+
+TEST_CASE("a two-phase dam break keeps the single-phase front over the first 0.3 s",
+          "[two-phase]") {
+    Settings one = coarse_dam_break(TurbulenceModel::Laminar);
+    one.particle_spacing = 0.0073;  // L/20: the interface treatment needs a few layers
+    Settings two = one;
+    two.phases = PhaseSet::WaterAir;
+    const auto r1 = dam_break_rows(one), r2 = dam_break_rows(two);
+    REQUIRE(r2.back().t == Approx(0.3));
+    // Compare at the single-phase rows' times, interpolating the two-phase front.
+    double worst = 0;
+    size_t k = 1;
+    for (const StatsRow& a : r1) {
+        if (a.t <= 0.02) continue;  // the first instants: both fronts still at the column
+        while (k + 1 < r2.size() && r2[k].t < a.t) ++k;
+        const StatsRow &p0 = r2[k - 1], &p1 = r2[k];
+        const double f = p1.t > p0.t ? (a.t - p0.t) / (p1.t - p0.t) : 0;
+        const double x2 = p0.front_x + f * (p1.front_x - p0.front_x);
+        worst = std::max(worst, std::abs(x2 - a.front_x) / a.front_x);
+    }
+    INFO("largest relative difference of the fronts: " << worst);
+    CHECK(worst < 0.05);
+    // Air of density 1.2 holds the water back only a little: the front must not lead.
+    CHECK(r2.back().front_x <= r1.back().front_x * 1.01);
+}
+
+TEST_CASE("mps-run study runs every combination and writes one row each", "[study]") {
+    const fs::path dir = fs::temp_directory_path() / ("mps-study-" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    const std::string cmd = std::string(MPS_BIN_DIR) +
+                            "/mps-run study --base dam-break --set particle_spacing=0.0146 "
+                            "--set time.end=0.1 --set output.frame_interval=0 "
+                            "--vary kernel=KF1,KF6 --vary turbulence.model=none,mixing-length "
+                            "--out " +
+                            dir.string() + " > /dev/null";
+    REQUIRE(std::system(cmd.c_str()) == 0);
+    std::ifstream in(dir / "study.csv");
+    std::string header, line;
+    std::getline(in, header);
+    CHECK(header.rfind("kernel,turbulence.model,stable,stable_until,instability_reason,"
+                       "mean_free_surface_count,front_error",
+                       0) == 0);
+    std::vector<std::string> rows;
+    while (std::getline(in, line))
+        if (!line.empty()) rows.push_back(line);
+    REQUIRE(rows.size() == 4);
+    CHECK(rows[0].rfind("KF1,none,", 0) == 0);
+    CHECK(rows[1].rfind("KF1,mixing-length,", 0) == 0);
+    CHECK(rows[2].rfind("KF6,none,", 0) == 0);
+    CHECK(rows[3].rfind("KF6,mixing-length,", 0) == 0);
+    for (const std::string& r : rows) {
+        CHECK(r.find(",true,0.1,") != std::string::npos);  // stable to the end
+    }
+    int folders = 0;
+    for (const auto& e : fs::directory_iterator(dir))
+        folders += e.is_directory() && fs::exists(e.path() / "result.json");
+    CHECK(folders == 4);
+    fs::remove_all(dir);
+}
