@@ -1,10 +1,16 @@
-# jobs: parameters (the only place nlohmann/json is included: params.cpp), running a
-# simulation into a folder, output formats. Later: the queue and the SQLite store.
+# jobs: parameters (params.cpp is the only translation unit that includes nlohmann/json),
+# running a simulation into a folder, output formats, validation data, the job queue and
+# the SQLite store (store.cpp is the only one that includes sqlite3.h). No HTTP here.
+find_package(SQLite3 REQUIRED)
 add_library(mps_jobs STATIC
   params.cpp
   frames.cpp
   runner.cpp
   validation_data.cpp
+  store.cpp
+  queue.cpp
+  tar.cpp
 )
 target_include_directories(mps_jobs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(mps_jobs PUBLIC mps_engine PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(mps_jobs PUBLIC mps_engine Threads::Threads
+                      PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3)
