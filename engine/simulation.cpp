@@ -1,15 +1,20 @@
-// engine/simulation.cpp: the semi-implicit MPS step (method.md sections 4, 7, 9, 10).
+// engine/simulation.cpp: the semi-implicit MPS step (method.md sections 4, 6-10).
 //
-// One step, as in Koshizuka & Oka (1996) with the stabilisers of MPS-Basic:
+// One step, as in Koshizuka & Oka (1996) with the stabilisers of MPS-Basic; step()
+// below is this list, each stage timed into the Profile:
+//   0. eddy viscosity nu_t of the closure (turbulence/eddy_viscosity.hpp)
 //   1. explicit prediction:  u* = u^n + dt [ lap((nu + nu_t) u) + g ],  r* = r^n + dt u*
 //   2. collisions closer than collision_distance * l0 (restitution e)
-//   3. number density n* at r*, free surface n* < beta n0 (Dirichlet p = 0)
+//   3. number density n* at r*; free surface where n* < beta n0 and the neighbours sit
+//      to one side (Dirichlet p = 0); two phases: density smoothed across the interface;
+//      surface tension on the outermost layer
 //   4. pressure Poisson equation, density-weighted (Khayyer & Gotoh 2013 form):
 //        sum_j a w_ij 2/(rho_i+rho_j) (p_i - p_j) + (kappa/dt^2) p_i
 //            = relax/dt^2 (n*_i - n0)/n0,          a = 2d / (lambda n0)
 //   5. correction with the repulsive gradient of Koshizuka, Nobe & Oka (1998):
 //        u^{n+1} = u* - dt (d/n0) sum_j 2/(rho_i+rho_j) (p_j - p_hat_i) r_ij/|r_ij|^2 w_ij
-//        r^{n+1} = r* + dt (u^{n+1} - u*)
+//                  + dt a_surface_tension
+//        r^{n+1} = r* + dt (u^{n+1} - u*),  then the walls' planes bound the centres
 //   6. checks: non-finite state, failed solve, escaped water, energy growth.
 #include "simulation.hpp"
 

@@ -454,6 +454,24 @@ void put_double(std::string& s, double v) {
 
 }  // namespace
 
+std::vector<double> stats_values(const StatsRow& r) {
+    std::vector<double> v = {r.t,
+                             double(r.step),
+                             r.dt,
+                             double(r.free_surface_count),
+                             r.front_x,
+                             r.column_height,
+                             r.kinetic_energy,
+                             r.potential_energy,
+                             r.max_pressure,
+                             r.max_speed,
+                             double(r.escaped),
+                             double(r.solver_iterations),
+                             r.solver_residual};
+    v.insert(v.end(), r.gauges.begin(), r.gauges.end());
+    return v;
+}
+
 std::string format_stats_row(const StatsRow& r) {
     std::string s;
     s.reserve(256);

@@ -72,6 +72,8 @@ std::string vtp_file_name(long k);    // "00003.vtp"
 std::string gauge_column_name(double x);
 // t, step, dt, ..., solver_residual (service.md order), then gauge_column_name of each.
 std::vector<std::string> stats_column_names(const std::vector<double>& gauges);
+// The row's values in the order of stats_column_names (counts as doubles).
+std::vector<double> stats_values(const StatsRow& row);
 
 // Writes stats.csv a row at a time, flushing each row so that pollers see whole rows.
 // Doubles as %.10g, counts as integers, non-finite values as nan / inf / -inf.

@@ -970,26 +970,9 @@ std::string stats_to_json(const StatsTable& table, int indent) {
     const std::vector<std::string> names = stats_column_names(table.gauges);
     std::vector<Json> columns(names.size(), Json::array());
     for (const StatsRow& r : table.rows) {
-        const double fixed[] = {r.t,
-                                double(r.step),
-                                r.dt,
-                                double(r.free_surface_count),
-                                r.front_x,
-                                r.column_height,
-                                r.kinetic_energy,
-                                r.potential_energy,
-                                r.max_pressure,
-                                r.max_speed,
-                                double(r.escaped),
-                                double(r.solver_iterations),
-                                r.solver_residual};
-        std::size_t c = 0;
-        for (double v : fixed) {
-            if (c < columns.size()) columns[c].push_back(finite_or_null(v));
-            ++c;
-        }
-        for (std::size_t g = 0; g < table.gauges.size() && c < columns.size(); ++g, ++c)
-            columns[c].push_back(g < r.gauges.size() ? finite_or_null(r.gauges[g]) : Json(nullptr));
+        const std::vector<double> values = stats_values(r);  // a missing gauge: null
+        for (std::size_t c = 0; c < columns.size(); ++c)
+            columns[c].push_back(c < values.size() ? finite_or_null(values[c]) : Json(nullptr));
     }
     Json out = Json::object();
     for (std::size_t c = 0; c < names.size(); ++c) out[names[c]] = std::move(columns[c]);

@@ -19,3 +19,8 @@ catch_discover_tests(mps_tests)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server_tests.cmake)
   include(${CMAKE_CURRENT_SOURCE_DIR}/server_tests.cmake)
 endif()
+
+# The viewer's tests in headless chromium (playwright-core), when chromium and npm exist.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/browser_tests.cmake)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/browser_tests.cmake)
+endif()

@@ -35,8 +35,9 @@ const jobList = new JobList({
   list: $("job-list"), empty: $("job-list-empty"), more: $("jobs-more"), filter: $("jobs-filter"),
   studyList: $("study-list"), studyEmpty: $("study-list-empty"),
 }, { navigate });
-// ?renderer=2d forces the 2D canvas (the WebGL path is the default; tests cover both).
-const renderer = new URLSearchParams(location.search).get("renderer") === "2d" ? "2d" : "webgl";
+// ?renderer=webgl or ?renderer=2d forces a renderer (default: WebGL on a GPU, else 2D).
+const rendererParam = new URLSearchParams(location.search).get("renderer");
+const renderer = ["webgl", "2d"].includes(rendererParam) ? rendererParam : "auto";
 const jobView = new JobView($("job-view"), { onJob: (job) => jobList.update(job), navigate, renderer });
 const studyView = new StudyView($("study-view"), { navigate });
 const jobForm = new JobForm($("job-form"), {
@@ -66,6 +67,7 @@ function show(route) {
     document.title = "MPS dam break viewer";
   }
   shown = { job: route.job || null, study: route.study || null };
+  document.body.classList.toggle("has-view", Boolean(shown.job || shown.study));
   jobList.select(shown.job);
   jobList.selectStudy(shown.study);
 }

@@ -19,6 +19,7 @@ export class JobList {
     this.items = new Map();  // id -> {li, job}
     this.order = [];         // ids, newest first
     this.extra = new Set();  // ids loaded by "Load more"
+    this.gen = 0;            // bumped by clear(): older answers are dropped
     this.next = null;
     this.selected = null;
     this.selectedStudy = null;
@@ -28,6 +29,7 @@ export class JobList {
   }
 
   clear() {
+    this.gen = (this.gen || 0) + 1;  // answers to requests made before are dropped
     this.items.clear();
     this.order = [];
     this.extra.clear();
@@ -53,8 +55,10 @@ export class JobList {
 
   async refresh() {
     let page;
+    const gen = this.gen;
     try {
       page = await api.jobs({ status: this.el.filter.value, limit: PAGE });
+      if (gen !== this.gen) return;
     } catch (err) {
       this.el.empty.textContent = `Jobs unavailable: ${err.message}`;
       this.el.empty.hidden = false;
@@ -74,8 +78,10 @@ export class JobList {
 
   async loadMore() {
     if (!this.next) return;
+    const gen = this.gen;
     try {
       const page = await api.jobs({ status: this.el.filter.value, limit: PAGE, cursor: this.next });
+      if (gen !== this.gen) return;
       for (const job of page.jobs) {
         this.upsert(job);
         this.extra.add(job.id);

@@ -85,7 +85,9 @@ export class JobView {
     if (this.abort) this.abort.abort();
     clearTimeout(this.jobTimer);
     clearTimeout(this.statsTimer);
-    this.jobTimer = this.statsTimer = 0;
+    clearTimeout(this.cursorTimer);
+    this.jobTimer = this.statsTimer = this.cursorTimer = 0;
+    this.detailsKey = "";
     this.player.close();
     this.id = null;
     this.job = null;
@@ -151,7 +153,11 @@ export class JobView {
     this.$("dl-stats").href = links.statsCsv(job.id);
     this.$("dl-archive").href = links.archive(job.id);
     this.updateVtpLink();
-    this.renderDetails(job);
+    const detailsKey = `${job.id}|${job.status}|${job.finished_at}`;
+    if (detailsKey !== this.detailsKey) {  // not every poll: keeps a text selection there
+      this.detailsKey = detailsKey;
+      this.renderDetails(job);
+    }
     if (live) this.schedulePoll();
     if (previous && LIVE_STATUSES.has(previous.status) && !live) this.loadStats();  // final rows
     this.drawPlots();
@@ -248,9 +254,20 @@ export class JobView {
     }
   }
 
+  /** The frame shown changed: the .vtp link, and the plots' cursor at most ~15 times a second. */
   frameChanged() {
     this.updateVtpLink();
-    this.drawPlots();
+    const wait = 66 - (performance.now() - (this.lastCursorDraw || 0));
+    if (wait <= 0) {
+      this.lastCursorDraw = performance.now();
+      this.drawPlots();
+    } else if (!this.cursorTimer) {
+      this.cursorTimer = setTimeout(() => {
+        this.cursorTimer = 0;
+        this.lastCursorDraw = performance.now();
+        this.drawPlots();
+      }, wait);
+    }
   }
 
   updateVtpLink() {
@@ -258,7 +275,7 @@ export class JobView {
     const k = this.player.current;
     if (this.job && k >= 0) {
       a.href = links.frameVtp(this.job.id, k);
-      a.textContent = `Current frame ${k} (.vtp, ParaView)`;
+      a.textContent = `Current frame, t = ${formatTime(this.player.times[k])} (.vtp, ParaView)`;
       a.removeAttribute("aria-disabled");
     } else {
       a.removeAttribute("href");

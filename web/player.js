@@ -26,12 +26,12 @@ export function formatTime(t) {
 export class Player {
   /**
    * @param {object} el  elements: stage, canvas, message, colourbar, play, first, prev,
-   *   next, last, scrub, timeline, time, frameLabel, speed, field, rangeMode, showAir, loop,
-   *   note
+   *   next, last, scrub, timeline, unstable (its label), time, frameLabel, speed, field,
+   *   rangeMode, showAir, loop
    * @param {object} hooks  onFrame(k, t) when the frame shown changes
-   * @param {object} options  renderer: "webgl" (falls back to 2D) or "2d"
+   * @param {object} options  renderer: "auto", "webgl" or "2d" (renderer.js createRenderer)
    */
-  constructor(el, hooks = {}, { renderer = "webgl" } = {}) {
+  constructor(el, hooks = {}, { renderer = "auto" } = {}) {
     this.el = el;
     this.hooks = hooks;
     this.renderer = createRenderer(el.canvas, renderer);
@@ -66,7 +66,7 @@ export class Player {
     this.dirty = true;
     this.index = null;
     this.rangeCache = new Map();  // `${field}:${k}` -> [lo, hi]
-    this.runRange = new Map();    // field -> [lo, hi] over decoded frames
+    this.runRange = new Map();    // field -> [lo, hi] over decoded frames (cache of runScale)
     this.stableUntil = null;
     this.lastTickMs = 0;
     cancelAnimationFrame(this.raf);
@@ -114,7 +114,7 @@ export class Player {
     if (eddyOption) {
       const ok = EDDY_MODELS.has(model);
       eddyOption.disabled = !ok;
-      eddyOption.textContent = ok ? FIELDS.eddy.label : `${FIELDS.eddy.label} (closure ${model || "?"}: none)`;
+      eddyOption.textContent = ok ? FIELDS.eddy.label : `Eddy viscosity (none: ${model || "?"})`;
       if (!ok && this.el.field.value === "eddy") { this.el.field.value = "pressure"; this.fieldChanged(); }
     }
     const r = job && job.result;
@@ -130,12 +130,15 @@ export class Player {
     this.updateMessage();
   }
 
+  /** Polls the frame listing while the job is live (one loop: pollTimer is set throughout). */
   schedulePoll() {
     clearTimeout(this.pollTimer);
+    const gen = this.generation;
     this.pollTimer = setTimeout(async () => {
-      this.pollTimer = 0;
       await this.refreshListing();
+      if (gen !== this.generation) return;
       if (this.job && LIVE.has(this.job.status)) this.schedulePoll();
+      else this.pollTimer = 0;
     }, LISTING_POLL_MS);
   }
 
@@ -154,6 +157,7 @@ export class Player {
     const first = !this.listing || !this.listing.bounds;
     this.listing = listing;
     this.times = (listing.times || []).map(Number);
+    this.failed.clear();  // frames that could not be read get another try
     if (this.frames.length > this.times.length) this.frames.length = this.times.length;
     if (first && listing.bounds) this.resize();
     if (this.current < 0 && this.times.length) {
@@ -281,24 +285,39 @@ export class Player {
     if (!r) {
       r = fieldRange(FIELDS[fieldId], this.frames[k]);
       this.rangeCache.set(key, r);
-      // The whole-run scale leaves out frames after the run went unstable (blown-up values).
-      if (this.stableUntil === null || this.times[k] <= this.stableUntil || !this.runRange.has(fieldId)) {
-        const run = this.runRange.get(fieldId);
-        this.runRange.set(fieldId, run ? [Math.min(run[0], r[0]), Math.max(run[1], r[1])] : r.slice());
-      }
+      this.runRange.delete(fieldId);
     }
     return r;
   }
 
-  /** The whole-run scales again from the per-frame ranges (when stable_until changes). */
+  /**
+   * The whole-run scale of a field: from the lowest frame minimum to the 90th percentile
+   * of the frames' highs, so that a few frames of impact spikes do not wash out the rest;
+   * frames after the run went unstable (blown-up values) are left out.
+   */
+  runScale(fieldId) {
+    let r = this.runRange.get(fieldId);
+    if (r) return r;
+    const los = [], his = [];
+    for (const [key, range] of this.rangeCache) {
+      const [f, k] = key.split(":");
+      if (f !== fieldId) continue;
+      if (this.stableUntil !== null && this.times[Number(k)] > this.stableUntil) continue;
+      los.push(range[0]);
+      his.push(range[1]);
+    }
+    if (!his.length) return null;
+    his.sort((a, b) => a - b);
+    const lo = Math.min(...los);
+    const hi = his[Math.min(his.length - 1, Math.floor(0.9 * (his.length - 1) + 0.5))];
+    r = [lo, hi > lo ? hi : lo + 1];
+    this.runRange.set(fieldId, r);
+    return r;
+  }
+
+  /** The whole-run scales again (when stable_until changes). */
   rebuildRunRange() {
     this.runRange.clear();
-    const cached = [...this.rangeCache.entries()];
-    this.rangeCache.clear();
-    for (const [key] of cached) {
-      const [fieldId, k] = key.split(":");
-      if (this.frames[Number(k)] && this.usable(this.frames[Number(k)], FIELDS[fieldId])) this.rangeOf(fieldId, Number(k));
-    }
     this.redraw();
   }
 
@@ -400,14 +419,23 @@ export class Player {
 
   // ---- drawing ---------------------------------------------------------------------
 
-  /** The world -> canvas mapping, from the frame bounds (walls included) plus a margin. */
-  view() {
+  /**
+   * The world box drawn: the frame bounds (walls included) plus one l0 around and some
+   * headroom above (splashes and air rise past the top of the walls).
+   */
+  worldBox() {
     const b = this.listing && this.listing.bounds;
     if (!b) return null;
     const l0 = this.spacing();
-    const x0 = b.xmin - l0, x1 = b.xmax + l0, z0 = b.zmin - l0, z1 = b.zmax + l0;
-    const scale = this.el.canvas.width / (x1 - x0);
-    return { x0, x1, z0, z1, scale };
+    const head = 0.06 * (b.zmax - b.zmin);
+    return { x0: b.xmin - l0, x1: b.xmax + l0, z0: b.zmin - l0, z1: b.zmax + l0 + head };
+  }
+
+  /** The world -> canvas mapping: px = (x - x0) * scale, py = (z1 - z) * scale. */
+  view() {
+    const w = this.worldBox();
+    if (!w) return null;
+    return { ...w, scale: this.el.canvas.width / (w.x1 - w.x0) };
   }
 
   spacing() {
@@ -424,15 +452,11 @@ export class Player {
   }
 
   resize() {
-    const b = this.listing && this.listing.bounds;
     const stage = this.el.stage, canvas = this.el.canvas;
     const width = stage.clientWidth;
     if (!width) return;
-    let aspect = 2;  // width / height until the bounds are known
-    if (b) {
-      const l0 = this.spacing();
-      aspect = (b.xmax - b.xmin + 2 * l0) / (b.zmax - b.zmin + 2 * l0);
-    }
+    const box = this.worldBox();
+    const aspect = box ? (box.x1 - box.x0) / (box.z1 - box.z0) : 2;  // width / height (2 until known)
     const maxHeight = Math.max(160, window.innerHeight * 0.62);
     const cssW = Math.floor(Math.min(width, maxHeight * aspect));
     const cssH = Math.floor(cssW / aspect);
@@ -451,7 +475,10 @@ export class Player {
   currentRange(fieldId) {
     const field = FIELDS[fieldId];
     if (field.kind !== "continuous") return null;
-    if (this.el.rangeMode.value === "run" && this.runRange.has(fieldId)) return this.runRange.get(fieldId);
+    if (this.el.rangeMode.value === "run") {
+      const r = this.runScale(fieldId);
+      if (r) return r;
+    }
     const f = this.frames[this.current];
     return this.usable(f, field) ? this.rangeOf(fieldId, this.current) : null;
   }
@@ -467,7 +494,11 @@ export class Player {
       return;
     }
     const range = this.currentRange(fieldId) || [0, 1];
-    const paletteInfo = buildPalette(field, { showAir: this.el.showAir.checked });
+    const paletteKey = `${fieldId}|${this.el.showAir.checked}`;
+    if (!this.palette || this.palette.key !== paletteKey) {
+      this.palette = { key: paletteKey, info: buildPalette(field, { showAir: this.el.showAir.checked }) };
+    }
+    const paletteInfo = this.palette.info;
     this.index = colourize(frame, field, range, paletteInfo, this.index);
     this.renderer.draw({
       n: frame.n, x: frame.x, z: frame.z, index: this.index, palette: paletteInfo.palette,

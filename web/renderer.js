@@ -109,63 +109,143 @@ class WebGLRenderer {
   }
 }
 
+const LITTLE_ENDIAN = new Uint8Array(new Uint32Array([1]).buffer)[0] === 1;
+const pack = (r, g, b, a) => (LITTLE_ENDIAN
+  ? ((a << 24) | (b << 16) | (g << 8) | r) >>> 0
+  : ((r << 24) | (g << 16) | (b << 8) | a) >>> 0);
+
+/**
+ * The 2D canvas renderer. Discs are written into an ImageData (one pixel mask a disc
+ * size), which a software canvas does much faster than filling 10 000 arcs; when the
+ * discs would cover too many pixels (few big particles) it fills arc paths instead,
+ * grouped by colour.
+ */
 class Canvas2DRenderer {
   constructor(canvas, ctx) {
     this.kind = "2d";
     this.canvas = canvas;
     this.ctx = ctx;
-    this.buckets = [];
+    this.image = null;
+    this.masks = new Map();  // diameter -> Int32Array of (dx, dy) pairs
   }
 
   draw(scene, view) {
     const { ctx, canvas } = this;
+    if (scene && scene.n) {
+      const d = Math.max(2, Math.round(scene.pointSize * 0.92));
+      if (scene.n * d * d <= 4e6) { this.drawPixels(scene, view, d); return; }
+    }
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.fillStyle = `rgb(${BACKGROUND.join(",")})`;
     ctx.fillRect(0, 0, canvas.width, canvas.height);
-    if (!scene || !scene.n) return;
+    if (scene && scene.n) this.drawPaths(scene, view);
+  }
+
+  mask(d) {
+    let m = this.masks.get(d);
+    if (!m) {
+      const r = d / 2, pairs = [];
+      for (let y = 0; y < d; y++) {
+        for (let x = 0; x < d; x++) {
+          const dx = x + 0.5 - r, dy = y + 0.5 - r;
+          if (dx * dx + dy * dy <= r * r + 0.25) pairs.push(x, y);
+        }
+      }
+      m = Int32Array.from(pairs);
+      this.masks.set(d, m);
+    }
+    return m;
+  }
+
+  drawPixels(scene, view, d) {
+    const { ctx, canvas } = this;
+    const W = canvas.width, H = canvas.height;
+    if (!this.image || this.image.width !== W || this.image.height !== H) {
+      this.image = ctx.createImageData(W, H);
+      this.pixels = new Uint32Array(this.image.data.buffer);
+    }
+    const px = this.pixels;
+    const [br, bg, bb] = BACKGROUND;
+    px.fill(pack(br, bg, bb, 255));
     const { n, x, z, index, palette } = scene;
     const entries = palette.length / 4;
-    // Particles grouped by colour: one fillStyle change per colour, then fillRect each.
+    const colour = new Uint32Array(entries), alpha = new Uint8Array(entries);
+    for (let e = 0; e < entries; e++) {
+      colour[e] = pack(palette[4 * e], palette[4 * e + 1], palette[4 * e + 2], 255);
+      alpha[e] = palette[4 * e + 3];
+    }
+    const mask = this.mask(d), mlen = mask.length;
+    const s = view.scale, x0 = view.x0, z1 = view.z1, half = d / 2;
+    const bytes = this.image.data;
+    for (let i = 0; i < n; i++) {
+      const e = index[i], a = alpha[e];
+      if (a === 0) continue;
+      const ix = Math.round((x[i] - x0) * s - half), iy = Math.round((z1 - z[i]) * s - half);
+      if (ix + d <= 0 || iy + d <= 0 || ix >= W || iy >= H) continue;
+      const inside = ix >= 0 && iy >= 0 && ix + d <= W && iy + d <= H;
+      if (a === 255 && inside) {
+        const c = colour[e];
+        for (let m = 0; m < mlen; m += 2) px[(iy + mask[m + 1]) * W + ix + mask[m]] = c;
+        continue;
+      }
+      // Translucent (air) or clipped at the edge: per pixel, blended over what is there.
+      const r = palette[4 * e], g = palette[4 * e + 1], b = palette[4 * e + 2];
+      for (let m = 0; m < mlen; m += 2) {
+        const X = ix + mask[m], Y = iy + mask[m + 1];
+        if (X < 0 || Y < 0 || X >= W || Y >= H) continue;
+        const o = 4 * (Y * W + X);
+        bytes[o] = (r * a + bytes[o] * (255 - a)) / 255;
+        bytes[o + 1] = (g * a + bytes[o + 1] * (255 - a)) / 255;
+        bytes[o + 2] = (b * a + bytes[o + 2] * (255 - a)) / 255;
+      }
+    }
+    ctx.putImageData(this.image, 0, 0);
+  }
+
+  drawPaths(scene, view) {
+    const { ctx } = this;
+    const { n, x, z, index, palette } = scene;
+    const entries = palette.length / 4;
+    // Particles grouped by colour: one fillStyle change per colour.
     const counts = new Uint32Array(entries + 1);
     for (let i = 0; i < n; i++) counts[index[i] + 1]++;
     for (let e = 0; e < entries; e++) counts[e + 1] += counts[e];
     const order = new Uint32Array(n);
     const fill = counts.slice(0, entries);
     for (let i = 0; i < n; i++) order[fill[index[i]]++] = i;
-    const size = Math.max(1.5, scene.pointSize * 0.9);
-    const half = size / 2;
+    const half = Math.max(1.5, scene.pointSize * 0.9) / 2;
     const s = view.scale, x0 = view.x0, z1 = view.z1;
-    const round = size >= 4;
     for (let e = 0; e < entries; e++) {
       const from = counts[e], to = counts[e + 1];
       if (from === to || palette[4 * e + 3] === 0) continue;
       ctx.fillStyle = `rgba(${palette[4 * e]},${palette[4 * e + 1]},${palette[4 * e + 2]},${palette[4 * e + 3] / 255})`;
-      if (round) {
-        ctx.beginPath();
-        for (let j = from; j < to; j++) {
-          const i = order[j];
-          const px = (x[i] - x0) * s, py = (z1 - z[i]) * s;
-          ctx.moveTo(px + half, py);
-          ctx.arc(px, py, half, 0, 2 * Math.PI);
-        }
-        ctx.fill();
-      } else {
-        for (let j = from; j < to; j++) {
-          const i = order[j];
-          ctx.fillRect((x[i] - x0) * s - half, (z1 - z[i]) * s - half, size, size);
-        }
+      ctx.beginPath();
+      for (let j = from; j < to; j++) {
+        const i = order[j];
+        const px = (x[i] - x0) * s, py = (z1 - z[i]) * s;
+        ctx.moveTo(px + half, py);
+        ctx.arc(px, py, half, 0, 2 * Math.PI);
       }
+      ctx.fill();
     }
   }
 }
 
+/** True when WebGL runs on a software rasteriser (slower than the 2D canvas there). */
+function softwareGl(gl) {
+  const info = gl.getExtension("WEBGL_debug_renderer_info");
+  const name = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : "";
+  return /swiftshader|llvmpipe|softpipe|software/i.test(name);
+}
+
 /**
- * A renderer for canvas: WebGL unless it is unavailable (or prefer === "2d").
- * preserveDrawingBuffer keeps the picture readable for screenshots and tests. When WebGL
- * exists but fails to set up, the canvas (now bound to WebGL) is replaced by a fresh one
- * for the 2D context: use renderer.canvas afterwards.
+ * A renderer for canvas. prefer: "auto" (WebGL on a GPU, else the 2D canvas: software
+ * WebGL such as SwiftShader draws points slower than the 2D canvas does), "webgl" (WebGL
+ * whenever the browser has it) or "2d". preserveDrawingBuffer keeps the picture readable
+ * for screenshots and tests. When WebGL is set up and then not used, the canvas (bound to
+ * WebGL for good) is replaced by a fresh one for the 2D context: use renderer.canvas.
  */
-export function createRenderer(canvas, prefer = "webgl") {
+export function createRenderer(canvas, prefer = "auto") {
   let reason = prefer === "2d" ? "2D asked for" : "";
   if (prefer !== "2d") {
     let gl = null;
@@ -174,17 +254,22 @@ export function createRenderer(canvas, prefer = "webgl") {
         antialias: false, alpha: false, preserveDrawingBuffer: true, premultipliedAlpha: true,
       });
     } catch { gl = null; }
-    if (gl) {
+    if (gl && prefer === "auto" && softwareGl(gl)) {
+      reason = "software WebGL";
+    } else if (gl) {
       try {
         return new WebGLRenderer(canvas, gl);
       } catch (err) {
         reason = `WebGL failed: ${err.message}`;
-        const fresh = canvas.cloneNode(false);
-        canvas.replaceWith(fresh);
-        canvas = fresh;
       }
     } else {
       reason = "no WebGL";
+    }
+    if (gl) {
+      gl.getExtension("WEBGL_lose_context")?.loseContext();
+      const fresh = canvas.cloneNode(false);
+      canvas.replaceWith(fresh);
+      canvas = fresh;
     }
   }
   const ctx = canvas.getContext("2d", { alpha: false });

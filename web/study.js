@@ -31,6 +31,12 @@ export function durationColour(fraction) {
   return `hsl(${Math.round(f * 120)}, 62%, ${f >= 1 ? 78 : 82}%)`;
 }
 
+/** ["time.end = 0.2", ...] of a nested params object. */
+function flatten(obj, prefix = "") {
+  return Object.entries(obj).flatMap(([k, v]) => (v && typeof v === "object" && !Array.isArray(v)
+    ? flatten(v, `${prefix}${k}.`) : [`${prefix}${k} = ${label(v)}`]));
+}
+
 function label(value) {
   return typeof value === "string" ? value : JSON.stringify(value);
 }
@@ -40,7 +46,9 @@ export class StudyView {
     this.root = root;
     this.navigate = navigate;
     this.$ = (id) => root.querySelector(`#${id}`);
-    this.plot = new LinePlot(this.$("plot-study"), { xLabel: "t (s)", yLabel: "free-surface particles" });
+    this.plot = new LinePlot(this.$("plot-study"), {
+      xLabel: "t (s)", yLabel: "free-surface particles", legendAt: "bottom",
+    });
     this.row = this.$("study-row");
     this.row.addEventListener("change", () => this.drawCurves());
     this.statsCache = new Map();  // job id -> {status, columns}
@@ -108,7 +116,7 @@ export class StudyView {
     const varied = Object.entries(s.vary || {}).map(([k, v]) => `${k} \u2208 {${v.map(label).join(", ")}}`);
     this.$("study-summary").textContent =
       `Base: ${base.preset ? `preset ${base.preset}` : "dam-break"}` +
-      (base.params ? `, ${JSON.stringify(base.params)}` : "") + `. Varied: ${varied.join("; ")}.`;
+      (base.params ? `, ${flatten(base.params).join(", ")}` : "") + `. Varied: ${varied.join("; ")}.`;
     const live = (c.queued || 0) + (c.running || 0);
     if (live) this.setState("running", `${live} of ${total} runs still queued or running; the table fills in as they finish.`);
     else if (c.failed) this.setState("failed", `${c.failed} runs failed (see All runs).`);
@@ -260,7 +268,10 @@ export class StudyView {
         endMark: c.cell.stable === false,
       };
     });
-    this.plot.set({ series, xDomain: ends.length ? [0, Math.max(...ends)] : null });
+    // While runs are pending the axis spans the end time; then the rows there are.
+    const c = this.study.counts || {};
+    const live = (c.queued || 0) + (c.running || 0) > 0;
+    this.plot.set({ series, xDomain: live && ends.length ? [0, Math.max(...ends)] : null });
   }
 
   async statsOf(jobId) {

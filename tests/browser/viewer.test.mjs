@@ -101,10 +101,15 @@ async function checkWaterColumn(label) {
   const a = job.params.geometry.column_width, hgt = job.params.geometry.column_height;
   const L = job.params.geometry.tank_length, H = job.params.geometry.tank_height;
   const img = await pixels("#particles");
-  // The canvas keeps the tank's aspect ratio (walls included, one l0 of margin).
-  const bounds = await page.evaluate(() => window.mpsViewer.jobView.player.listing.bounds);
+  // The canvas keeps the true aspect ratio of the box it shows, which holds the tank.
+  const { bounds, box } = await page.evaluate(() => {
+    const p = window.mpsViewer.jobView.player;
+    return { bounds: p.listing.bounds, box: p.worldBox() };
+  });
   const l0 = job.params.particle_spacing;
-  const aspect = (bounds.xmax - bounds.xmin + 2 * l0) / (bounds.zmax - bounds.zmin + 2 * l0);
+  assert.ok(box.x0 < bounds.xmin && box.x1 > bounds.xmax && box.z0 < bounds.zmin && box.z1 > bounds.zmax);
+  assert.ok(box.z1 - bounds.zmax < 0.1 * (bounds.zmax - bounds.zmin) + 2 * l0, "too much headroom");
+  const aspect = (box.x1 - box.x0) / (box.z1 - box.z0);
   assert.ok(Math.abs(img.width / img.height - aspect) < 0.02 * aspect,
     `${label}: canvas ${img.width}x${img.height} is not at the aspect ratio ${aspect.toFixed(3)}`);
   // Inside the initial column: water-coloured particles cover most of the area.
@@ -159,15 +164,24 @@ test("submits a small job through the form and opens it", async () => {
   assert.equal(await page.textContent("#p-frame"), `frame 1 / ${listing.count}`);
 });
 
-test("the canvas shows particles where the water is (WebGL and 2D)", async () => {
-  const renderer = await page.getAttribute("#particles", "data-renderer");
-  const img = await checkWaterColumn(`renderer ${renderer}`);
-  await page.screenshot({ path: join(artifacts, `player-frame0-${renderer}.png`) });
-  assert.ok(img.width > 300);
-  await openJob(smallJob.id, "&renderer=2d");
-  await waitForFrames(1);
-  assert.equal(await page.getAttribute("#particles", "data-renderer"), "2d");
-  await checkWaterColumn("renderer 2d");
+test("the canvas shows particles where the water is (WebGL and 2D)", async (t) => {
+  // The default picks WebGL on a GPU and the 2D canvas on software GL (SwiftShader here).
+  const auto = await page.getAttribute("#particles", "data-renderer");
+  t.diagnostic(`default renderer: ${auto} (${await page.getAttribute("#particles", "data-fallback") || "GPU"})`);
+  await checkWaterColumn(`renderer ${auto}`);
+  await page.screenshot({ path: join(artifacts, `player-frame0-${auto}.png`) });
+  for (const forced of ["webgl", "2d"]) {
+    await openJob(smallJob.id, `&renderer=${forced}`);
+    await waitForFrames(1);
+    const kind = await page.getAttribute("#particles", "data-renderer");
+    if (forced === "webgl" && kind !== "webgl") {
+      t.diagnostic(`no WebGL in this browser (${await page.getAttribute("#particles", "data-fallback")}): WebGL path not checked`);
+      continue;
+    }
+    assert.equal(kind, forced);
+    await checkWaterColumn(`renderer ${forced}`);
+    await page.screenshot({ path: join(artifacts, `player-frame0-${forced}.png`) });
+  }
   // Back to the default renderer for what follows.
   await openJob(smallJob.id);
   await waitForFrames(1);
@@ -404,14 +418,37 @@ test("study view: kernel x closure table and overlaid free-surface curves", asyn
   await page.locator("#job-view").waitFor({ state: "visible" });
 });
 
+test("the study form shows the server's field errors and submits a sweep", async () => {
+  await page.goto(`${base()}/`);
+  await page.locator('#s-preset option[value="dam-break"]').waitFor({ state: "attached" });
+  await page.click("#study-form-box summary");
+  await page.selectOption("#s-preset", "dam-break");
+  for (const k of ["KF2", "KF3", "KF4", "KF5"]) await page.uncheck(`#s-kernels input[value="${k}"]`);
+  await page.uncheck('#s-models input[value="constant"]');
+  await page.fill("#s-l0", "0");
+  await page.fill("#s-end", "0.05");
+  expectedErrors++;  // the 422, logged by chromium
+  await page.click('#study-form button[type="submit"]');
+  const err = page.locator('#study-form .field[data-field="base.particle_spacing"] .field-error');
+  await err.waitFor({ state: "visible" });
+  assert.match(await err.textContent(), /\S/);
+  await page.fill("#s-l0", String(SMALL_PARAMS.particle_spacing));
+  await page.click('#study-form button[type="submit"]');
+  await page.waitForURL(/\?study=/);
+  await page.waitForFunction(() => document.querySelectorAll("#study-table tbody td").length === 4, null, { timeout: 20000 });
+  const rows = await page.$$eval("#study-table tbody th", (ths) => ths.map((t) => t.textContent));
+  assert.deepEqual(rows, ["KF1", "KF6"]);
+});
+
 test("a job cut off by a server crash shows as failed with its error", async () => {
   const { status, body: job } = await apiJson(base(), "/api/jobs", { method: "POST", body: LONG_JOB });
   assert.equal(status, 201, JSON.stringify(job));
-  for (let i = 0; i < 100; i++) {
-    const { body } = await apiJson(base(), `/api/jobs/${job.id}`);
-    if (body.status === "running") break;
+  let state = job.status;
+  for (let i = 0; i < 600 && state !== "running"; i++) {  // behind earlier jobs: up to 60 s
     await new Promise((r) => setTimeout(r, 100));
+    state = (await apiJson(base(), `/api/jobs/${job.id}`)).body.status;
   }
+  assert.equal(state, "running", "the long job never started");
   await page.goto("about:blank");
   server = await server.crashAndRestart();
   const { body: after } = await apiJson(base(), `/api/jobs/${job.id}`);
@@ -423,9 +460,146 @@ test("a job cut off by a server crash shows as failed with its error", async () 
   await page.screenshot({ path: join(artifacts, "state-failed.png") });
 });
 
-test("no console errors (besides the 422 provoked above)", () => {
+test("10 000 particles: decoding, colouring and drawing fit a 60 fps frame", async (t) => {
+  await page.goto(`${base()}/`);
+  // A synthetic frame of 10 000 particles drawn by the viewer's own modules, with each
+  // renderer; the WebGL time includes a readPixels that waits for the GPU work.
+  const results = await page.evaluate(async () => {
+    const { decodeMpsf } = await import("./frames.js");
+    const { FIELDS, buildPalette, colourize, fieldRange } = await import("./colour.js");
+    const { createRenderer } = await import("./renderer.js");
+    const n = 10000;
+    const buffer = new ArrayBuffer(24 + 22 * n);
+    const v = new DataView(buffer);
+    [77, 80, 83, 70].forEach((c, i) => v.setUint8(i, c));
+    v.setUint32(4, 1, true); v.setUint32(8, n, true); v.setFloat64(16, 0.5, true);
+    for (let i = 0; i < n; i++) {
+      v.setFloat32(24 + 4 * i, (i % 125) * 0.0047, true);
+      v.setFloat32(24 + 4 * (n + i), Math.floor(i / 125) * 0.0047, true);
+      v.setFloat32(24 + 4 * (2 * n + i), Math.sin(i), true);
+      v.setFloat32(24 + 4 * (3 * n + i), Math.cos(i), true);
+      v.setFloat32(24 + 4 * (4 * n + i), 3000 * Math.random(), true);
+      v.setUint8(24 + 20 * n + i, i % 50 === 0 ? 2 : 0);
+    }
+    const out = {};
+    for (const kind of ["auto", "webgl", "2d"]) {
+      const canvas = document.createElement("canvas");
+      canvas.width = 1200; canvas.height = 800;
+      document.body.append(canvas);
+      const r = createRenderer(canvas, kind);
+      const view = { x0: -0.01, z0: -0.01, x1: 0.6, z1: 0.4, scale: 1200 / 0.61 };
+      const rounds = 60;
+      let index = null, cpu = 0, draw = 0;
+      for (let k = 0; k < rounds; k++) {
+        const t0 = performance.now();
+        const f = decodeMpsf(buffer);
+        const field = k % 2 ? FIELDS.pressure : FIELDS.speed;
+        const range = fieldRange(field, f);
+        const palette = buildPalette(field);
+        index = colourize(f, field, range, palette, index);
+        const t1 = performance.now();
+        r.draw({ n: f.n, x: f.x, z: f.z, index, palette: palette.palette, pointSize: 0.0047 * view.scale }, view);
+        if (r.gl) r.gl.readPixels(0, 0, 1, 1, r.gl.RGBA, r.gl.UNSIGNED_BYTE, new Uint8Array(4));
+        const t2 = performance.now();
+        cpu += t1 - t0; draw += t2 - t1;
+      }
+      out[kind] = { renderer: r.kind, cpu: cpu / rounds, draw: draw / rounds };
+      r.canvas.remove();
+    }
+    return out;
+  });
+  t.diagnostic(`ms per frame of 10 000 particles: ${JSON.stringify(results)}`);
+  // What the viewer picks by default must fit a 60 fps frame; forced WebGL on a software
+  // rasteriser (no GPU here) is reported, and only its JavaScript side is held to that.
+  const a = results.auto;
+  assert.ok(a.cpu + a.draw < 16.7, `default (${a.renderer}): ${(a.cpu + a.draw).toFixed(1)} ms per frame`);
+  assert.ok(results["2d"].cpu + results["2d"].draw < 16.7, `2d: ${JSON.stringify(results["2d"])}`);
+  assert.ok(results.webgl.cpu < 8, `webgl, JavaScript side: ${results.webgl.cpu.toFixed(1)} ms`);
+});
+
+test("10 000 particles: the player keeps up with real-time playback", async (t) => {
+  // A synthetic job of 150 frames (0.02 s apart) of 10 000 particles, served by routing
+  // the API of one made-up id in the page (the engine would take minutes for it).
+  const id = "00000000000f4a5e", n = 10000, count = 150, dt = 0.02;
+  const frame = (k) => {
+    const b = Buffer.alloc(24 + 22 * n);
+    b.write("MPSF", 0, "latin1"); b.writeUInt32LE(1, 4); b.writeUInt32LE(n, 8); b.writeDoubleLE(k * dt, 16);
+    for (let i = 0; i < n; i++) {
+      const x = (i % 100) * 0.005 + 0.05 * Math.sin(k * 0.1 + i * 0.01), z = Math.floor(i / 100) * 0.005;
+      b.writeFloatLE(x, 24 + 4 * i); b.writeFloatLE(z, 24 + 4 * (n + i));
+      b.writeFloatLE(Math.sin(k + i), 24 + 4 * (2 * n + i)); b.writeFloatLE(0, 24 + 4 * (3 * n + i));
+      b.writeFloatLE(1000 * z, 24 + 4 * (4 * n + i));
+    }
+    return b;
+  };
+  const frames = Array.from({ length: count }, (_, k) => frame(k));
+  const job = {
+    ...smallJob, id, status: "succeeded", study: null,
+    params: { ...smallJob.params, particle_spacing: 0.005, time: { ...smallJob.params.time, end: (count - 1) * dt } },
+  };
+  const json = (body) => ({ status: 200, contentType: "application/json", body: JSON.stringify(body) });
+  await page.route(`**/api/jobs/${id}**`, (route) => {
+    const path = new URL(route.request().url()).pathname.replace(`/api/jobs/${id}`, "");
+    if (path === "") return route.fulfill(json(job));
+    if (path === "/stats") return route.fulfill(json({ count: 0, columns: { t: [] } }));
+    if (path === "/frames") {
+      return route.fulfill(json({ count, times: frames.map((_, k) => k * dt), particles: n,
+        bounds: { xmin: -0.06, xmax: 0.56, zmin: 0, zmax: 0.5 } }));
+    }
+    const m = /^\/frames\/(\d+)$/.exec(path);
+    if (m) return route.fulfill({ status: 200, contentType: "application/octet-stream", body: frames[Number(m[1])] });
+    return route.fulfill({ status: 404, body: "" });
+  });
+  try {
+    await openJob(id);
+    await page.waitForFunction((c) => {
+      const p = window.mpsViewer.jobView.player;
+      return p.times.length === c && p.frames.filter(Boolean).length === c;
+    }, count, { timeout: 30000 });
+    const stats = await page.evaluate(async () => {
+      const p = window.mpsViewer.jobView.player;
+      p.el.speed.value = "1";
+      let shown = 0;
+      const hook = p.hooks.onFrame;
+      p.hooks.onFrame = (k, tt) => { shown++; hook(k, tt); };
+      const gaps = [];
+      let last = 0;
+      const start = performance.now();
+      p.play();
+      await new Promise((r) => {
+        const tick = (now) => {
+          if (last) gaps.push(now - last);
+          last = now;
+          if (now - start < 2000) requestAnimationFrame(tick); else r();
+        };
+        requestAnimationFrame(tick);
+      });
+      p.pause();
+      p.hooks.onFrame = hook;
+      const simTime = p.times[p.current];
+      const t0 = performance.now();
+      for (let i = 0; i < 20; i++) { p.current = i; p.render(); }
+      const renderMs = (performance.now() - t0) / 20;
+      const t1 = performance.now();
+      for (let i = 0; i < 20; i++) window.mpsViewer.jobView.drawPlots();
+      const plotsMs = (performance.now() - t1) / 20;
+      gaps.sort((a, b) => a - b);
+      return { shown, simTime, ticks: gaps.length, medianGapMs: gaps[gaps.length >> 1], renderer: p.renderer.kind, renderMs, plotsMs };
+    });
+    t.diagnostic(`2 s of playback at 1x: ${JSON.stringify(stats)}`);
+    // 2 s at real time is 100 frames of 0.02 s; the playhead must not fall behind.
+    assert.ok(stats.simTime > 1.7, `simulated time reached ${stats.simTime} s in 2 s of real time`);
+    assert.ok(stats.shown > 60, `only ${stats.shown} frames shown`);
+    assert.ok(stats.medianGapMs < 25, `animation frames ${stats.medianGapMs} ms apart (median)`);
+  } finally {
+    await page.unroute(`**/api/jobs/${id}**`);
+  }
+});
+
+test("no console errors (besides the 422 provoked above)", (t) => {
   const unexpected = consoleErrors.filter((e) => !/status of 422/.test(e.text));
   const provoked = consoleErrors.length - unexpected.length;
+  t.diagnostic(`console errors: ${consoleErrors.length} (${provoked} the provoked 422)`);
   assert.deepEqual(unexpected, []);
   assert.ok(provoked <= expectedErrors, `${provoked} 422 errors, ${expectedErrors} expected`);
 });
