@@ -4,6 +4,8 @@
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
 #include <cmath>
 
 namespace mps {
@@ -24,12 +26,15 @@ double relative_residual(const CsrMatrix& a, const Eigen::VectorXd& b,
     return (b - as_eigen(a) * x).norm() / nb;
 }
 
-// Conjugate gradients with a Jacobi preconditioner, started from the previous pressure,
-// in one OpenMP parallel region: each iteration is two passes over the rows (the
-// matrix-vector product fused with its dot product, then the vector updates fused with
-// the next residual norms). Measured against Eigen's ConjugateGradient in
-// docs/performance.md; Eigen's IncompleteCholesky cost more per step to set up than it
-// saved in iterations on these matrices, which change every step.
+// Conjugate gradients, started from the previous pressure, with a two-level additive
+// preconditioner
+//     M^-1 = D^-1 + P A_c^-1 P^T
+// D the diagonal (Jacobi), P the piecewise-constant prolongation from aggregates of
+// neighbouring unknowns (a node and its free neighbours, greedily), A_c = P^T A P
+// factorised by Eigen's sparse Cholesky. The coarse correction takes out the smooth,
+// long-wavelength error that Jacobi alone removes in O(sqrt N) iterations, so the count
+// stays nearly flat as N grows (docs/performance.md). Below kCoarseMin unknowns it is
+// plain Jacobi-CG. The loops run in one OpenMP region; the coarse solve is serial.
 class CgSolver final : public PressureSolver {
 public:
     CgSolver(const SolverSettings& s, int threads) : settings_(s), threads_(threads) {}
@@ -41,6 +46,7 @@ public:
         const int n = a.rows;
         if (n == 0) { rep.ok = true; return rep; }
         inv_diag_.resize(n); r_.resize(n); z_.resize(n); p_.resize(n); q_.resize(n);
+        const bool two_level = n >= kCoarseMin && build_coarse(a);
         const int* rs = a.row_start.data();
         const int* col = a.col.data();
         const double* val = a.val.data();
@@ -54,8 +60,8 @@ public:
         const int threads = n >= 4000 ? threads_ : 1;
 #pragma omp parallel num_threads(threads)
         {
-            // r = b - A x, z = D^-1 r, p = z.
-#pragma omp for schedule(static) reduction(+ : bb, rz, rr) reduction(|| : bad_diagonal)
+            // r = b - A x.
+#pragma omp for schedule(static) reduction(+ : bb, rr) reduction(|| : bad_diagonal)
             for (int i = 0; i < n; ++i) {
                 double ax = 0, d = 0;
                 for (int k = rs[i]; k < rs[i + 1]; ++k) {
@@ -65,11 +71,17 @@ public:
                 bad_diagonal = bad_diagonal || !(d > 0);
                 inv_diag_[i] = d > 0 ? 1.0 / d : 1.0;
                 r_[i] = b[i] - ax;
-                z_[i] = inv_diag_[i] * r_[i];
-                p_[i] = z_[i];
                 bb += b[i] * b[i];
-                rz += r_[i] * z_[i];
                 rr += r_[i] * r_[i];
+            }
+            // z = M^-1 r, p = z.
+#pragma omp single
+            coarse_correction(two_level);
+#pragma omp for schedule(static) reduction(+ : rz)
+            for (int i = 0; i < n; ++i) {
+                z_[i] = inv_diag_[i] * r_[i] + (two_level ? ec_[agg_[i]] : 0.0);
+                p_[i] = z_[i];
+                rz += r_[i] * z_[i];
             }
             const double target2 = tol * tol * (bb > 0 ? bb : 1.0);
             while (rr > target2 && it < max_it && std::isfinite(rr) && !bad_diagonal) {
@@ -87,13 +99,18 @@ public:
                     pq += p_[i] * s;
                 }
                 const double alpha = rz / pq;
-#pragma omp for schedule(static) reduction(+ : rz_new, rr_new)
+#pragma omp for schedule(static) reduction(+ : rr_new)
                 for (int i = 0; i < n; ++i) {
                     x[i] += alpha * p_[i];
                     r_[i] -= alpha * q_[i];
-                    z_[i] = inv_diag_[i] * r_[i];
-                    rz_new += r_[i] * z_[i];
                     rr_new += r_[i] * r_[i];
+                }
+#pragma omp single
+                coarse_correction(two_level);
+#pragma omp for schedule(static) reduction(+ : rz_new)
+                for (int i = 0; i < n; ++i) {
+                    z_[i] = inv_diag_[i] * r_[i] + (two_level ? ec_[agg_[i]] : 0.0);
+                    rz_new += r_[i] * z_[i];
                 }
                 const double beta = rz_new / rz;
 #pragma omp for schedule(static)
@@ -118,9 +135,89 @@ public:
     }
 
 private:
+    static constexpr int kCoarseMin = 2000;
+
+    // Aggregates: a node whose neighbours are all still free takes them all; nodes left
+    // over join a neighbouring aggregate (or stand alone). Then A_c = P^T A P.
+    bool build_coarse(const CsrMatrix& a) {
+        const int n = a.rows;
+        agg_.assign(n, -1);
+        int nc = 0;
+        for (int i = 0; i < n; ++i) {
+            if (agg_[i] >= 0) continue;
+            bool free = true;
+            for (int k = a.row_start[i]; k < a.row_start[i + 1] && free; ++k)
+                free = agg_[a.col[k]] < 0;
+            if (!free) continue;
+            for (int k = a.row_start[i]; k < a.row_start[i + 1]; ++k) agg_[a.col[k]] = nc;
+            ++nc;
+        }
+        for (int i = 0; i < n; ++i) {
+            if (agg_[i] >= 0) continue;
+            for (int k = a.row_start[i]; k < a.row_start[i + 1]; ++k)
+                if (agg_[a.col[k]] >= 0) { agg_[i] = agg_[a.col[k]]; break; }
+            if (agg_[i] < 0) agg_[i] = nc++;
+        }
+        // A_c row by row with a sparse accumulator (the members of each aggregate, then
+        // their rows), straight into compressed columns (A_c is symmetric).
+        member_start_.assign(nc + 1, 0);
+        for (int i = 0; i < n; ++i) ++member_start_[agg_[i] + 1];
+        for (int c = 0; c < nc; ++c) member_start_[c + 1] += member_start_[c];
+        members_.resize(n);
+        {
+            std::vector<int> fill(member_start_.begin(), member_start_.end() - 1);
+            for (int i = 0; i < n; ++i) members_[fill[agg_[i]]++] = i;
+        }
+        marker_.assign(nc, -1);
+        acc_.resize(nc);
+        c_start_.assign(1, 0);
+        c_index_.clear();
+        c_value_.clear();
+        std::vector<int> cols;
+        for (int c = 0; c < nc; ++c) {
+            cols.clear();
+            for (int m = member_start_[c]; m < member_start_[c + 1]; ++m) {
+                const int i = members_[m];
+                for (int k = a.row_start[i]; k < a.row_start[i + 1]; ++k) {
+                    const int cc = agg_[a.col[k]];
+                    if (marker_[cc] != c) {
+                        marker_[cc] = c;
+                        acc_[cc] = 0;
+                        cols.push_back(cc);
+                    }
+                    acc_[cc] += a.val[k];
+                }
+            }
+            std::sort(cols.begin(), cols.end());
+            for (int cc : cols) {
+                c_index_.push_back(cc);
+                c_value_.push_back(acc_[cc]);
+            }
+            c_start_.push_back(static_cast<int>(c_index_.size()));
+        }
+        Eigen::Map<const ColMatrix> coarse(nc, nc, static_cast<int>(c_value_.size()),
+                                           c_start_.data(), c_index_.data(), c_value_.data());
+        coarse_llt_.compute(coarse);
+        rc_.resize(nc);
+        ec_.resize(nc);
+        return coarse_llt_.info() == Eigen::Success;
+    }
+
+    // ec = A_c^-1 P^T r (one thread).
+    void coarse_correction(bool two_level) {
+        if (!two_level) return;
+        rc_.setZero();
+        for (size_t i = 0; i < agg_.size(); ++i) rc_[agg_[i]] += r_[i];
+        ec_ = coarse_llt_.solve(rc_);
+    }
+
     SolverSettings settings_;
     int threads_;
     std::vector<double> inv_diag_, r_, z_, p_, q_;
+    std::vector<int> agg_, member_start_, members_, marker_, c_start_, c_index_;
+    std::vector<double> acc_, c_value_;
+    Eigen::SimplicialLLT<ColMatrix> coarse_llt_;
+    Eigen::VectorXd rc_, ec_;
 };
 
 // A direct solve: CHOLMOD's supernodal LL^T, the symbolic analysis redone each step
