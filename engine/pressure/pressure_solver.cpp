@@ -135,7 +135,7 @@ public:
     }
 
 private:
-    static constexpr int kCoarseMin = 2000;
+    static constexpr int kCoarseMin = 500;
 
     // Aggregates: a node whose neighbours are all still free takes them all; nodes left
     // over join a neighbouring aggregate (or stand alone). Then A_c = P^T A P.
