@@ -38,7 +38,8 @@ public:
     virtual const char* name() const = 0;
 };
 
-// The factory: "cg" is Jacobi-preconditioned conjugate gradients, warm-started; "cholmod" a supernodal Cholesky factorisation each step (SuiteSparse).
+// The factory: "cg" is conjugate gradients with a two-level preconditioner (Jacobi plus
+// an aggregation coarse space), warm-started; "cholmod" a supernodal Cholesky factorisation each step (SuiteSparse).
 std::unique_ptr<PressureSolver> make_pressure_solver(const SolverSettings& s, int threads);
 
 }  // namespace mps
