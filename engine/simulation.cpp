@@ -24,7 +24,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <limits>
 
 #include "kernels/kernels.hpp"
 #include "neighbors/neighbor_grid.hpp"
@@ -590,9 +589,15 @@ void Simulation::Impl::number_density() {
 void Simulation::Impl::surface_tension() {
     const double sigma = s.surface_tension.sigma;
     const long n = static_cast<long>(P.size());
+    if (sigma <= 0) {  // off: zero accelerations, allocated once
+        if (st_ax.size() != static_cast<size_t>(n)) {
+            st_ax.assign(n, 0.0);
+            st_az.assign(n, 0.0);
+        }
+        return;
+    }
     st_ax.assign(n, 0.0);
     st_az.assign(n, 0.0);
-    if (sigma <= 0) return;
     const Stencil grad = stencil(re_g);
     auto water = [&](int j) { return P.kind[j] == Kind::Water && active[j] != 0; };
     std::vector<double> nx(n, 0.0), nz(n, 0.0);
