@@ -13,27 +13,16 @@
 
 #include "http_server.hpp"
 #include "queue.hpp"
+#include "temp_dir.hpp"
 #include "store.hpp"
 
 namespace mps::test {
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-    fs::path path;
-    TempDir() {
-        std::random_device rd;
-        const auto now = std::chrono::steady_clock::now().time_since_epoch().count();
-        path = fs::temp_directory_path() /
-               ("mps_service_test_" + std::to_string(rd()) + "_" + std::to_string(now));
-        fs::create_directories(path / "jobs");
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path, ec);
-    }
-    TempDir(const TempDir&) = delete;
-    TempDir& operator=(const TempDir&) = delete;
+// A data folder with its jobs/ subfolder, as the store expects.
+struct TempDir : ScratchDir {
+    TempDir() : ScratchDir("mps_service_test_") { fs::create_directories(path / "jobs"); }
 };
 
 // A small, fast run (well under a second) and a long one (many seconds, to cancel).

@@ -1,6 +1,8 @@
 // tests/test_frames.cpp: the jobs layer's output formats (.mpsf, .vtp, .pvd, stats.csv).
 #include <catch2/catch.hpp>
 
+#include "temp_dir.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -22,20 +24,8 @@ using namespace mps::jobs;
 namespace {
 
 // A fresh directory under the system temp directory, removed with everything in it.
-struct TempDir {
-    fs::path path;
-    TempDir() {
-        std::random_device rd;
-        auto now = std::chrono::steady_clock::now().time_since_epoch().count();
-        path = fs::temp_directory_path() /
-               ("mps_frames_test_" + std::to_string(rd()) + "_" + std::to_string(now));
-        fs::create_directories(path);
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path, ec);
-    }
-    std::string file(const std::string& name) const { return (path / name).string(); }
+struct TempDir : mps::test::ScratchDir {
+    TempDir() : ScratchDir("mps_frames_test_") {}
 };
 
 std::string slurp(const std::string& path) {

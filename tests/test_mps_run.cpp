@@ -2,6 +2,8 @@
 // run writes, and exit status 2 with the field named for bad input.
 #include <catch2/catch.hpp>
 
+#include "temp_dir.hpp"
+
 #include <sys/wait.h>
 
 #include <chrono>
@@ -26,20 +28,9 @@ namespace {
 
 const std::string kBinary = std::string(MPS_BIN_DIR) + "/mps-run";
 
-struct TempDir {
-    fs::path path;
-    TempDir() {
-        std::random_device rd;
-        const auto now = std::chrono::steady_clock::now().time_since_epoch().count();
-        path = fs::temp_directory_path() /
-               ("mps_run_test_" + std::to_string(rd()) + "_" + std::to_string(now));
-        fs::create_directories(path);
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path, ec);
-    }
-    std::string str(const std::string& name) const { return (path / name).string(); }
+struct TempDir : mps::test::ScratchDir {
+    TempDir() : ScratchDir("mps_run_test_") {}
+    std::string str(const std::string& name) const { return file(name); }
 };
 
 std::string slurp(const fs::path& p) {

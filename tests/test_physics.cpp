@@ -7,10 +7,10 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-#include <unistd.h>
 #include <string>
 
 #include "runner.hpp"
+#include "temp_dir.hpp"
 #include "simulation.hpp"
 #include "turbulence/eddy_viscosity.hpp"
 
@@ -194,8 +194,8 @@ TEST_CASE("a two-phase dam break keeps the single-phase front over the first 0.3
 }
 
 TEST_CASE("mps-run study runs every combination and writes one row each", "[study]") {
-    const fs::path dir = fs::temp_directory_path() / ("mps-study-" + std::to_string(::getpid()));
-    fs::remove_all(dir);
+    const mps::test::ScratchDir scratch("mps_study_test_");
+    const fs::path dir = scratch.path / "study";
     const std::string cmd = std::string(MPS_BIN_DIR) +
                             "/mps-run study --base dam-break --set particle_spacing=0.0146 "
                             "--set time.end=0.1 --set output.frame_interval=0 "
@@ -224,5 +224,4 @@ TEST_CASE("mps-run study runs every combination and writes one row each", "[stud
     for (const auto& e : fs::directory_iterator(dir))
         folders += e.is_directory() && fs::exists(e.path() / "result.json");
     CHECK(folders == 4);
-    fs::remove_all(dir);
 }
