@@ -1,6 +1,7 @@
 // tests/test_physics.cpp: the study's physics (method.md sections 6 and 8) against
 // analytic values: strain rate and eddy viscosity of a linear shear flow, the mixing
-// length's profile, the inviscid case, two phases against one, and a study.
+// length's profile, the inviscid case, two phases against one, a drop's Young-Laplace
+// pressure, and a study.
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdlib>
@@ -191,6 +192,112 @@ TEST_CASE("a two-phase dam break keeps the single-phase front over the first 0.3
     CHECK(worst < 0.05);
     // Air of density 1.2 holds the water back only a little: the front must not lead.
     CHECK(r2.back().front_x <= r1.back().front_x * 1.01);
+}
+
+namespace {
+
+struct DropResult {
+    double jump = 0;         // mean interior pressure over the second half (Pa)
+    double sigma_over_r = 0; // Young-Laplace, R of a disc of the patch's area
+    double square_start = 0, square_end = 0;  // squareness(): sqrt(2) square, 1 disc
+    bool stable = false;
+};
+
+// The reach of the water along the diagonals over its reach along the axes: the largest
+// distance from the centroid of a particle within 10 degrees of each of the eight
+// directions. sqrt(2) for the lattice square, 1 for a disc.
+double squareness(const Particles& q) {
+    double cx = 0, cz = 0;
+    for (size_t i = 0; i < q.size(); ++i) { cx += q.x[i]; cz += q.z[i]; }
+    cx /= q.size();
+    cz /= q.size();
+    double reach[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    for (size_t i = 0; i < q.size(); ++i) {
+        const double dx = q.x[i] - cx, dz = q.z[i] - cz;
+        const double sector = std::atan2(dz, dx) / (M_PI / 4);  // -4 .. 4
+        const double k = std::round(sector);
+        if (std::abs(sector - k) > 10.0 / 45.0) continue;
+        const int d = (static_cast<int>(k) + 8) % 8;
+        reach[d] = std::max(reach[d], std::hypot(dx, dz));
+    }
+    return (reach[1] + reach[3] + reach[5] + reach[7]) / (reach[0] + reach[2] + reach[4] + reach[6]);
+}
+
+// A square m x m patch of water (l0 = 0.5 mm) without gravity or walls, sigma (N/m),
+// nu = 1e-4 m^2/s (Ohnesorge number about 0.16 at m = 20: damped within 0.1 s).
+DropResult square_drop(int m, double end, double sigma = 0.0728) {
+    Settings s;
+    const double l0 = 0.0005, c = 0.05;
+    s.particle_spacing = l0;
+    s.geometry.tank_length = s.geometry.tank_height = 0.1;  // the box that bounds escape
+    s.geometry.column_width = s.geometry.column_height = 0.05;
+    s.fluid.gravity = 0;
+    s.fluid.water_viscosity = 1e-4;
+    s.surface_tension.sigma = sigma;
+    s.time.end = end;
+    s.output.gauges = {};
+    s.threads = 1;
+    Particles p;
+    for (int i = 0; i < m; ++i)
+        for (int j = 0; j < m; ++j)
+            p.add(Kind::Water, c + (i - 0.5 * (m - 1)) * l0, c + (j - 0.5 * (m - 1)) * l0, 1000.0,
+                  s.fluid.water_viscosity);
+    std::vector<FieldError> errors;
+    auto sim = Simulation::create_from(s, std::move(p), &errors);
+    REQUIRE(sim);
+    DropResult out;
+    const double radius = m * l0 / std::sqrt(M_PI);
+    out.sigma_over_r = sigma / radius;
+    out.square_start = squareness(sim->particles());
+    double sum = 0;
+    int samples = 0;
+    while (sim->step()) {
+        if (sim->time() < 0.5 * end) continue;
+        const Particles& q = sim->particles();
+        double cx = 0, cz = 0;
+        for (size_t i = 0; i < q.size(); ++i) { cx += q.x[i]; cz += q.z[i]; }
+        cx /= q.size();
+        cz /= q.size();
+        double pin = 0;
+        int inside = 0;
+        for (size_t i = 0; i < q.size(); ++i)
+            if (std::hypot(q.x[i] - cx, q.z[i] - cz) < 0.5 * radius) {
+                pin += q.p[i];
+                ++inside;
+            }
+        sum += pin / inside;
+        ++samples;
+    }
+    out.jump = sum / samples;
+    out.square_end = squareness(sim->particles());
+    out.stable = sim->stability().stable;
+    return out;
+}
+
+}  // namespace
+
+TEST_CASE("a square patch under surface tension becomes a circle with p = sigma/R inside",
+          "[surface-tension]") {
+    // Young-Laplace in 2D: p_inside - p_outside = sigma / R. Measured here (docs/study.md):
+    // -1.8 % (14 x 14), -4.4 % (20 x 20), +1.9 % (30 x 30); the tolerance is 8 %.
+    for (int m : {14, 20, 30}) {
+        const DropResult r = square_drop(m, 0.3);
+        INFO(m << " x " << m << ": interior " << r.jump << " Pa, sigma/R " << r.sigma_over_r
+               << " Pa; diagonal / axis reach " << r.square_start << " -> " << r.square_end);
+        REQUIRE(r.stable);
+        CHECK(r.jump == Approx(r.sigma_over_r).epsilon(0.08));
+        CHECK(r.square_start > 1.3);  // the square
+        CHECK(r.square_end < 1.1);    // a circle, to within one particle of the reach
+    }
+}
+
+TEST_CASE("without surface tension the patch keeps its square and no pressure",
+          "[surface-tension]") {
+    // The control: the rounding and the pressure above come from sigma alone.
+    const DropResult r = square_drop(20, 0.1, 0.0);
+    REQUIRE(r.stable);
+    CHECK(r.jump == Approx(0.0).margin(0.05));
+    CHECK(r.square_end > 1.3);
 }
 
 TEST_CASE("mps-run study runs every combination and writes one row each", "[study]") {
