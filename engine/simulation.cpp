@@ -330,10 +330,12 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
     rho_s = P.rho;
     escape_ceiling = 3.0 * s.geometry.tank_height + 10 * l0;
     solver = make_pressure_solver(s.solver, threads);
-    energy0 = mechanical_energy();
-    // The initial state's number density and free surface, for the t = 0 statistics.
+    // The initial state's number density and free surface, for the t = 0 statistics, and
+    // the surface's length for its energy.
     refresh_neighbours();
     number_density();
+    surface_tension();
+    energy0 = mechanical_energy();
     return true;
 }
 
@@ -348,6 +350,11 @@ double Simulation::Impl::mechanical_energy() const {
         const double m = P.rho[i] * vol;
         e += 0.5 * m * (P.u[i] * P.u[i] + P.w[i] * P.w[i]) + m * g * P.z[i];
     }
+    // Under tension the surface's energy sigma L too (L: l0 per outermost particle, per
+    // unit depth in 2D): a square drop turning round turns it into kinetic energy.
+    if (tension() && d == 2)
+        e += s.surface_tension.sigma * l0 *
+             static_cast<double>(std::count(outer_layer.begin(), outer_layer.end(), 1));
     return e;
 }
 

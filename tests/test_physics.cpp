@@ -300,6 +300,75 @@ TEST_CASE("without surface tension the patch keeps its square and no pressure",
     CHECK(r.square_end > 1.3);
 }
 
+TEST_CASE("a strained drop oscillates at Rayleigh's capillary frequency", "[surface-tension]") {
+    // Mode n = 2 of a 2D drop: omega^2 = n (n^2 - 1) sigma / (rho R^3) (Rayleigh 1879;
+    // Lamb, Hydrodynamics, section 275), damped by 2 n (n - 1) nu / R^2. A disc of water
+    // (R = 11 l0, l0 = 0.5 mm, no gravity) starts with the strain u = a x, w = -a z; the
+    // shape's anisotropy (Ixx - Izz) / (Ixx + Izz) then swings about its mean, and the
+    // period from its mean crossings is compared. Measured -5 %; the tolerance is 10 %.
+    Settings s;
+    const double l0 = 0.0005, c = 0.05, sigma = 0.0728, nu = 1e-4, a = 2.0;
+    s.particle_spacing = l0;
+    s.geometry.tank_length = s.geometry.tank_height = 0.1;
+    s.geometry.column_width = s.geometry.column_height = 0.05;
+    s.fluid.gravity = 0;
+    s.fluid.water_viscosity = nu;
+    s.surface_tension.sigma = sigma;
+    s.time.end = 0.5;
+    s.output.gauges = {};
+    s.threads = 1;
+    Particles p;
+    const double disc = 20 * l0 / std::sqrt(M_PI);
+    for (int i = -20; i < 20; ++i)
+        for (int j = -20; j < 20; ++j) {
+            const double x = (i + 0.5) * l0, z = (j + 0.5) * l0;
+            if (std::hypot(x, z) > disc) continue;
+            p.add(Kind::Water, c + x, c + z, 1000.0, nu);
+            p.u.back() = a * x;
+            p.w.back() = -a * z;
+        }
+    const double radius = std::sqrt(p.size() * l0 * l0 / M_PI);
+    std::vector<FieldError> errors;
+    auto sim = Simulation::create_from(s, std::move(p), &errors);
+    REQUIRE(sim);
+    std::vector<double> t, shape;
+    double next = 0;
+    while (sim->step()) {
+        if (sim->time() < next) continue;
+        next += 0.0025;
+        const Particles& q = sim->particles();
+        double cx = 0, cz = 0;
+        for (size_t i = 0; i < q.size(); ++i) { cx += q.x[i]; cz += q.z[i]; }
+        cx /= q.size();
+        cz /= q.size();
+        double ixx = 0, izz = 0;
+        for (size_t i = 0; i < q.size(); ++i) {
+            ixx += (q.x[i] - cx) * (q.x[i] - cx);
+            izz += (q.z[i] - cz) * (q.z[i] - cz);
+        }
+        t.push_back(sim->time());
+        shape.push_back((ixx - izz) / (ixx + izz));
+    }
+    REQUIRE(sim->stability().stable);
+    double mean = 0;
+    for (double v : shape) mean += v;
+    mean /= shape.size();
+    std::vector<double> crossings;
+    for (size_t k = 1; k < shape.size(); ++k)
+        if ((shape[k - 1] - mean) * (shape[k] - mean) < 0) {
+            const double f = (mean - shape[k - 1]) / (shape[k] - shape[k - 1]);
+            crossings.push_back(t[k - 1] + f * (t[k] - t[k - 1]));
+        }
+    REQUIRE(crossings.size() >= 5);  // two periods and more
+    const double period = 2 * (crossings.back() - crossings.front()) / (crossings.size() - 1);
+    const double omega2 = 6 * sigma / (1000.0 * std::pow(radius, 3));
+    const double damping = 4 * nu / (radius * radius);
+    const double expected = 2 * M_PI / std::sqrt(omega2 - damping * damping);
+    INFO("period " << period << " s against " << expected << " s, " << crossings.size()
+                   << " crossings");
+    CHECK(period == Approx(expected).epsilon(0.10));
+}
+
 TEST_CASE("mps-run study runs every combination and writes one row each", "[study]") {
     const mps::test::ScratchDir scratch("mps_study_test_");
     const fs::path dir = scratch.path / "study";
