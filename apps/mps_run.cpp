@@ -146,6 +146,10 @@ int run_one(int argc, char** argv) {
         std::printf("warning: %ld steps of the fixed time.dt broke the Courant or viscous limit "
                     "(largest C = %.3g)\n",
                     res.limit_violations, res.max_courant);
+    if (res.max_viscous_substeps > 1)
+        std::printf("note: the viscous term took up to %d sub-steps of the fixed time.dt "
+                    "(time.viscous_number)\n",
+                    res.max_viscous_substeps);
     std::printf("output: %s\n", out_dir.c_str());
     return kExitOk;
 }

@@ -202,7 +202,9 @@ struct Simulation::Impl {
     std::vector<std::uint8_t> in_grid;  // active and inside the domain's box
     bool grid_stale = true;
 
-    std::vector<double> u_star, w_star, ax, az;  // scratch
+    std::vector<double> u_star, w_star, u_tmp, w_tmp, ax, az;  // scratch
+    static constexpr int kMaxViscousSubsteps = 64;
+    int max_substeps = 1;  // the most viscous sub-steps a step took
     std::vector<double> depth_top;               // per l0-wide column: water surface z
     std::vector<double> jump;  // Young-Laplace jump sigma k near the surface (Pa), else 0
     std::vector<std::uint8_t> outer_layer;  // the outermost surface layer (surface tension)
@@ -319,6 +321,7 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
     const size_t n = P.size();
     active.assign(n, 1);
     u_star.assign(n, 0); w_star.assign(n, 0); ax.assign(n, 0); az.assign(n, 0);
+    u_tmp.assign(n, 0); w_tmp.assign(n, 0);
     dirichlet.assign(n, 0);
     unknown.assign(n, -1);
     for (size_t i = 0; i < n; ++i) {
@@ -499,14 +502,34 @@ void Simulation::Impl::predict(double dt) {
     const bool viscous = s.turbulence.model != TurbulenceModel::None;
     const double g = s.fluid.gravity;
     const Stencil lap = stencil(re_l);
+    // The explicit viscous term is stable for nu dt / l0^2 up to time.viscous_number; a
+    // fixed dt beyond it (the paper's 3 ms under a large eddy viscosity) is split into
+    // that many viscous sub-steps, the pressure step keeping dt.
+    int sub = 1;
+    if (viscous) {
+        double numax = 0;
+#pragma omp parallel for reduction(max : numax) schedule(static) num_threads(threads)
+        for (long i = 0; i < n; ++i)
+            if (is_fluid(P.kind[i]) && active[i]) numax = std::max(numax, P.nu[i] + P.nu_t[i]);
+        const double ratio = numax * dt / (s.time.viscous_number * l0 * l0);
+        sub = std::clamp(static_cast<int>(std::ceil(ratio * (1 - 1e-9))), 1, kMaxViscousSubsteps);
+    }
+    max_substeps = std::max(max_substeps, sub);
+    const double h = dt / sub;
+    // u_star holds the velocity being advanced; u_tmp the next sub-step's.
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         u_star[i] = P.u[i];
         w_star[i] = P.w[i];
-        if (!is_fluid(P.kind[i]) || !active[i]) continue;
-        double lx = 0, lz = 0;
-        if (viscous) {
+    }
+    for (int k = 0; k < sub && viscous; ++k) {
+#pragma omp parallel for schedule(static) num_threads(threads)
+        for (long i = 0; i < n; ++i) {
+            u_tmp[i] = u_star[i];
+            w_tmp[i] = w_star[i];
+            if (!is_fluid(P.kind[i]) || !active[i]) continue;
             const double nui = P.nu[i] + P.nu_t[i];
+            double lx = 0, lz = 0;
             for_each_neighbour(lap, i, [&](int j, double, double, double r2) {
                 const double wij = kernel->w(std::sqrt(r2), re_l);
                 double nuij = nui;
@@ -516,18 +539,20 @@ void Simulation::Impl::predict(double dt) {
                                ? 0.5 * (nui + nuj)
                                : (nui + nuj > 0 ? 2 * nui * nuj / (nui + nuj) : 0);
                 }
-                lx += nuij * (P.u[j] - P.u[i]) * wij;
-                lz += nuij * (P.w[j] - P.w[i]) * wij;
+                lx += nuij * (u_star[j] - u_star[i]) * wij;
+                lz += nuij * (w_star[j] - w_star[i]) * wij;
             });
+            u_tmp[i] += h * lap_coef * lx;
+            w_tmp[i] += h * lap_coef * lz;
         }
-        u_star[i] = P.u[i] + dt * lap_coef * lx;
-        w_star[i] = P.w[i] + dt * (lap_coef * lz - g);
+        std::swap(u_star, u_tmp);
+        std::swap(w_star, w_tmp);
     }
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         if (!is_fluid(P.kind[i]) || !active[i]) continue;
         P.u[i] = u_star[i];
-        P.w[i] = w_star[i];
+        P.w[i] = w_star[i] - dt * g;
         P.x[i] += dt * P.u[i];
         P.z[i] += dt * P.w[i];
     }
@@ -1084,6 +1109,7 @@ long Simulation::step_count() const { return impl_->steps; }
 double Simulation::last_dt() const { return impl_->dt_last; }
 long Simulation::limit_violations() const { return impl_->violations; }
 double Simulation::max_courant() const { return impl_->max_c; }
+int Simulation::max_viscous_substeps() const { return impl_->max_substeps; }
 const Particles& Simulation::particles() const { return impl_->P; }
 const Stability& Simulation::stability() const { return impl_->stab; }
 const Profile& Simulation::profile() const { return impl_->prof; }

@@ -82,6 +82,9 @@ public:
     // whose C or viscous number exceeded the limits, and the largest C seen.
     long limit_violations() const;
     double max_courant() const;
+    // The most sub-steps the explicit viscous term took in one step (1: dt kept the
+    // viscous limit; more: a fixed dt broke it and the viscous term was split).
+    int max_viscous_substeps() const;
 
     StatsRow measure() const;  // statistics of the current state
     const Particles& particles() const;

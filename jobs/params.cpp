@@ -839,6 +839,7 @@ std::string result_to_json(const RunResult& r, int indent) {
     j["frames"] = r.frames;
     j["limit_violations"] = r.limit_violations;
     j["max_courant"] = finite_or_null(r.max_courant);
+    j["max_viscous_substeps"] = r.max_viscous_substeps;
     j["mean_free_surface_count"] = finite_or_null(r.mean_free_surface_count);
     j["front_error"] = r.front_error ? finite_or_null(*r.front_error) : Json(nullptr);
     j["lattice"] = {{"n0_number_density", finite_or_null(r.lattice.n0_number_density)},

@@ -22,6 +22,7 @@ struct RunResult {
     long frames = 0;
     long limit_violations = 0;        // steps of a fixed dt beyond the Courant/viscous limits
     double max_courant = 0;
+    int max_viscous_substeps = 1;      // > 1: a fixed dt's viscous term was split
     double mean_free_surface_count = 0;
     std::optional<double> front_error; // mean relative error of front_x vs Martin & Moyce
     LatticeConstants lattice;

@@ -178,6 +178,7 @@ RunOutcome run_to_folder(const Settings& settings, const Limits& limits,
     res.frames = static_cast<long>(pvd.size());
     res.limit_violations = sim->limit_violations();
     res.max_courant = sim->max_courant();
+    res.max_viscous_substeps = sim->max_viscous_substeps();
     double fs_sum = 0;
     for (const StatsRow& r : rows) fs_sum += r.free_surface_count;
     res.mean_free_surface_count = rows.empty() ? 0.0 : fs_sum / rows.size();

@@ -5,8 +5,8 @@ prints the tables of docs/study.md (Markdown). Standard library only.
   scripts/study_report.py [--out DIR] [--reuse]
 
 1. The study's Table 3 at its own resolution (preset dam-break-paper: l0 = 16 mm,
-   re = 1.6 l0, water and air, to 4 s), once with the paper's fixed dt = 3 ms and once
-   with the Courant-limited step.
+   re = 1.6 l0, water and air, to 4 s), once with the paper's fixed dt = 3 ms, once
+   with the Courant-limited step, and once with the paper's dt at the usual radii.
 2. The three closures on the two-phase dam break at L/20 (preset dam-break-air) to 1 s:
    the free-surface particle count over time (the study's Fig. 3) and the front against
    Martin & Moyce.
@@ -49,8 +49,11 @@ def main():
     ap.add_argument("--reuse", action="store_true")
     args = ap.parse_args()
     paper = paper_table()
+    usual = ["mps.radius_number_density=3.1", "mps.radius_gradient=2.1",
+             "mps.radius_laplacian=3.1"]
     runs = [("fixed dt = 3 ms (the paper's)", "fixed", []),
-            ("Courant-limited dt (C = 0.2)", "courant", ["time.dt=null"])]
+            ("Courant-limited dt (C = 0.2)", "courant", ["time.dt=null"]),
+            ("fixed dt = 3 ms, usual radii (3.1 / 2.1 / 3.1 l0)", "fixed-usual-radii", usual)]
     for title, name, sets in runs:
         table, wall = study(os.path.join(args.out, name), sets, args.reuse)
         print("### Stable duration (s), %s\n" % title)
