@@ -142,6 +142,40 @@ static std::vector<StatsRow> dam_break_rows(Settings s) {
     return rows;
 }
 
+TEST_CASE("a fixed dt five times over the viscous limit is sub-stepped and decays as a "
+          "step within it does", "[turbulence]") {
+    // u = U sin(pi z / H) in the block, gravity off, nu + nu_t = 0.05 m^2/s: the viscous
+    // limit nu dt / l0^2 <= 0.1 allows dt = 2e-4 s. A 1e-3 s step is split into 5 viscous
+    // sub-steps (explicit diffusion at 5x its limit would blow up); its kinetic energy
+    // after 0.04 s (0.82 of the start) must match the 2e-4 s run's.
+    const double nu = 0.05, limit = 0.1 * kL0 * kL0 / nu;
+    auto run = [&](double dt, int* substeps) {
+        Settings s = block_settings(TurbulenceModel::Constant);
+        s.turbulence.eddy_viscosity = nu - 1e-6;  // plus the particles' molecular 1e-6
+        s.time.end = 0.04;
+        s.time.dt = dt;
+        Particles p = shear_block(0.0);
+        const double depth = kNz * kL0;
+        for (size_t i = 0; i < p.size(); ++i) p.u[i] = 0.1 * std::sin(M_PI * p.z[i] / depth);
+        std::vector<FieldError> errors;
+        auto sim = Simulation::create_from(s, std::move(p), &errors);
+        REQUIRE(sim);
+        const double e0 = sim->measure().kinetic_energy;
+        while (sim->step()) {
+        }
+        REQUIRE(sim->stability().stable);
+        *substeps = sim->max_viscous_substeps();
+        return sim->measure().kinetic_energy / e0;
+    };
+    int sub_big = 0, sub_small = 0;
+    const double big = run(5 * limit, &sub_big), small = run(limit, &sub_small);
+    INFO("kinetic energy left: " << big << " (5x the limit) vs " << small << " (the limit)");
+    CHECK(sub_big == 5);
+    CHECK(sub_small == 1);
+    CHECK(small < 0.9);  // the viscosity acted (0.82 measured)
+    CHECK(big == Approx(small).epsilon(0.05));
+}
+
 static Settings coarse_dam_break(TurbulenceModel m) {
     Settings s;
     s.particle_spacing = 0.0146;  // L/10
