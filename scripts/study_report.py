@@ -7,9 +7,10 @@ prints the tables of docs/study.md (Markdown). Standard library only.
 1. The study's Table 3 at its own resolution (preset dam-break-paper: l0 = 16 mm,
    re = 1.6 l0, water and air, to 4 s), once with the paper's fixed dt = 3 ms, once
    with the Courant-limited step, and once with the paper's dt at the usual radii.
-2. The three closures on the two-phase dam break at L/20 (preset dam-break-air) to 1 s:
-   the free-surface particle count over time (the study's Fig. 3) and the front against
-   Martin & Moyce.
+2. The three closures on the two-phase dam break at L/20 (preset dam-break-air) to 1 s,
+   each at C = 0.19, 0.2 and 0.21: how long each stays stable, the free-surface particle
+   count over time (the study's Fig. 3) and the front against Martin & Moyce.
+Every cell of 1 is run at three nudged steps too: the stable duration is chaotic.
 """
 import argparse, csv, json, os, subprocess, sys, time
 
@@ -20,18 +21,21 @@ KERNELS = ["KF1", "KF2", "KF3", "KF4", "KF5", "KF6"]
 CLOSURES = ["none", "constant", "mixing-length"]
 
 
-def study(out, sets, reuse):
+def study(out, sets, vary, reuse):
     if not (reuse and os.path.exists(os.path.join(out, "study.csv"))):
         t0 = time.time()
         cmd = [MPS_RUN, "study", "--base", "dam-break-paper", "--vary",
                "kernel=" + ",".join(KERNELS), "--vary", "turbulence.model=" + ",".join(CLOSURES),
-               "--out", out] + sum((["--set", s] for s in sets), [])
+               "--vary", vary, "--out", out] + sum((["--set", s] for s in sets), [])
         subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
         with open(os.path.join(out, "wall_time_s"), "w") as f:
             f.write("%.1f" % (time.time() - t0))
     rows = list(csv.DictReader(open(os.path.join(out, "study.csv"))))
     wall = float(open(os.path.join(out, "wall_time_s")).read())
-    return {(r["kernel"], r["turbulence.model"]): r for r in rows}, wall
+    table = {}
+    for r in rows:
+        table.setdefault((r["kernel"], r["turbulence.model"]), []).append(r)
+    return table, wall, len(rows)
 
 
 def paper_table():
@@ -39,8 +43,12 @@ def paper_table():
     return {r["kernel"]: r for r in csv.DictReader(lines)}
 
 
-def cell(r):
-    return "> 4" if r["stable"] == "true" else "%.2f" % float(r["stable_until"])
+def cell(runs):
+    """The stable duration over the step variants: one value, or min-max when they differ."""
+    vals = sorted(4.0 if r["stable"] == "true" else float(r["stable_until"]) for r in runs)
+    text = lambda v: ">4" if v >= 4.0 else "%.2f" % v
+    lo, hi = vals[0], vals[-1]
+    return text(lo) if text(lo) == text(hi) else "%s to %s" % (text(lo), text(hi))
 
 
 def main():
@@ -51,11 +59,16 @@ def main():
     paper = paper_table()
     usual = ["mps.radius_number_density=3.1", "mps.radius_gradient=2.1",
              "mps.radius_laplacian=3.1"]
-    runs = [("fixed dt = 3 ms (the paper's)", "fixed", []),
-            ("Courant-limited dt (C = 0.2)", "courant", ["time.dt=null"]),
-            ("fixed dt = 3 ms, usual radii (3.1 / 2.1 / 3.1 l0)", "fixed-usual-radii", usual)]
-    for title, name, sets in runs:
-        table, wall = study(os.path.join(args.out, name), sets, args.reuse)
+    # Each cell is run three times with the step nudged by -/+ 3 % (fixed) or -/+ 10 %
+    # (Courant number): the stable duration is chaotic, and one run says little.
+    fixed = "time.dt=0.0029,0.003,0.0031"
+    courant = "time.courant=0.18,0.2,0.22"
+    runs = [("fixed dt = 2.9 / 3 / 3.1 ms (the paper's 3 ms)", "fixed", [], fixed),
+            ("Courant-limited dt, C = 0.18 / 0.2 / 0.22", "courant", ["time.dt=null"], courant),
+            ("fixed dt = 2.9 / 3 / 3.1 ms, usual radii (3.1 / 2.1 / 3.1 l0)",
+             "fixed-usual-radii", usual, fixed)]
+    for title, name, sets, vary in runs:
+        table, wall, count = study(os.path.join(args.out, name), sets, vary, args.reuse)
         print("### Stable duration (s), %s\n" % title)
         print("| kernel | none: ours | none: paper | constant: ours | constant: paper |"
               " mixing length: ours | mixing length: paper |")
@@ -65,45 +78,68 @@ def main():
             print("| %s | %s | %s | %s | %s | %s | %s |" % (
                 k, cell(table[(k, "none")]), p["inviscid"], cell(table[(k, "constant")]),
                 p["constant"], cell(table[(k, "mixing-length")]), p["mixing_length"]))
-        print("\nWall time of the 18 runs: %.1f s. Reasons:\n" % wall)
+        print("\nWall time of the %d runs: %.1f s. Reasons:\n" % (count, wall))
         reasons = {}
-        for (k, c), r in sorted(table.items()):
-            if r["instability_reason"]:
-                key = r["instability_reason"].split(" grew")[0].split(" (")[0]
-                reasons.setdefault(key, []).append("%s/%s" % (k, c))
+        for (k, c), runs_kc in sorted(table.items()):
+            for r in runs_kc:
+                if r["instability_reason"]:
+                    reason = r["instability_reason"]
+                    key = ("over 1 % of the water left the tank" if "left the tank" in reason
+                           else reason.split(" grew")[0].split(" (")[0])
+                    who = reasons.setdefault(key, [])
+                    if "%s/%s" % (k, c) not in who:
+                        who.append("%s/%s" % (k, c))
         for key, who in reasons.items():
             print("- %s: %s" % (key, ", ".join(who)))
         print()
     print("### Closures on the two-phase dam break at L/20 (dam-break-air), to 1 s\n")
-    stats = {}
-    results = {}
+    # Each closure at C = 0.19, 0.2 (the preset's) and 0.21.
+    variants = ["0.19", "0.2", "0.21"]
+    stats, results = {}, {}
     for c in CLOSURES:
-        d = os.path.join(args.out, "air-" + c)
-        if not (args.reuse and os.path.exists(os.path.join(d, "result.json"))):
-            subprocess.run([MPS_RUN, "dam-break-air", "--out", d, "--set",
-                            "turbulence.model=" + c, "--set", "time.end=1.0", "--set",
-                            "stability.stop_when_unstable=false", "--set",
-                            "output.frame_interval=0.05"], check=True, stdout=subprocess.DEVNULL)
-        stats[c] = list(csv.DictReader(open(os.path.join(d, "stats.csv"))))
-        results[c] = json.load(open(os.path.join(d, "result.json")))
-    print("Free-surface water particles (the study's Fig. 3), at the first row at or after t:\n")
-    print("| t (s) | " + " | ".join(CLOSURES) + " |")
+        for cn in variants:
+            d = os.path.join(args.out, "air-" + c + ("" if cn == "0.2" else "-C" + cn))
+            if not (args.reuse and os.path.exists(os.path.join(d, "result.json"))):
+                subprocess.run([MPS_RUN, "dam-break-air", "--out", d, "--set",
+                                "turbulence.model=" + c, "--set", "time.end=1.0", "--set",
+                                "time.courant=" + cn, "--set",
+                                "stability.stop_when_unstable=false", "--set",
+                                "output.frame_interval=0"], check=True, stdout=subprocess.DEVNULL)
+            stats[(c, cn)] = list(csv.DictReader(open(os.path.join(d, "stats.csv"))))
+            results[(c, cn)] = json.load(open(os.path.join(d, "result.json")))
+    stable = {c: [cn for cn in variants if results[(c, cn)]["stable"]] for c in CLOSURES}
+    print("Stable until (s):\n")
+    print("| closure | " + " | ".join("C = " + cn for cn in variants) + " |")
+    print("|---|" + "---|" * len(variants))
+    for c in CLOSURES:
+        print("| %s | %s |" % (c, " | ".join(
+            ">1" if results[(c, cn)]["stable"] else "%.2f" % results[(c, cn)]["stable_until"]
+            for cn in variants)))
+    print("\nFree-surface water particles (the study's Fig. 3) at the first row at or after t, "
+          "mean over the runs that stayed stable to 1 s:\n")
+    print("| t (s) | " + " | ".join("%s (%d runs)" % (c, len(stable[c])) for c in CLOSURES) + " |")
     print("|---|" + "---|" * len(CLOSURES))
     for t in [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]:
         cells = []
         for c in CLOSURES:
-            row = next((r for r in stats[c] if float(r["t"]) >= t - 1e-9), stats[c][-1])
-            cells.append(row["free_surface_count"])
+            counts = []
+            for cn in stable[c]:
+                rows = stats[(c, cn)]
+                row = next((r for r in rows if float(r["t"]) >= t - 1e-9), rows[-1])
+                counts.append(float(row["free_surface_count"]))
+            cells.append("%.0f" % (sum(counts) / len(counts)) if counts else "-")
         print("| %.1f | %s |" % (t, " | ".join(cells)))
-    print("\n| closure | stable | stable until (s) | mean free-surface count | front mean abs "
-          "error vs Martin & Moyce | steps | wall time (s) |")
+    print("\n| closure | C | stable until (s) | mean free-surface count | front mean abs error "
+          "vs Martin & Moyce | steps | wall time (s) |")
     print("|---|---|---|---|---|---|---|")
     for c in CLOSURES:
-        r = results[c]
-        fe = r["front_error"]
-        print("| %s | %s | %.3g | %.1f | %s | %d | %.1f |" % (
-            c, "yes" if r["stable"] else "no", r["stable_until"], r["mean_free_surface_count"],
-            "-" if fe is None else "%.1f %%" % (100 * fe), r["steps"], r["wall_time_s"]))
+        for cn in variants:
+            r = results[(c, cn)]
+            fe = r["front_error"]
+            print("| %s | %s | %s | %.1f | %s | %d | %.1f |" % (
+                c, cn, ">1" if r["stable"] else "%.3g" % r["stable_until"],
+                r["mean_free_surface_count"], "-" if fe is None else "%.1f %%" % (100 * fe),
+                r["steps"], r["wall_time_s"]))
 
 
 if __name__ == "__main__":
