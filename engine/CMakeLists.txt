@@ -4,6 +4,7 @@ add_library(mps_engine STATIC
   neighbors/neighbor_grid.cpp
   scenario.cpp
   simulation.cpp
+  surface/young_laplace.cpp
   pressure/pressure_solver.cpp
 )
 target_include_directories(mps_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

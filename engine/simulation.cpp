@@ -29,6 +29,7 @@
 #include "neighbors/neighbor_grid.hpp"
 #include "operators.hpp"
 #include "pressure/pressure_solver.hpp"
+#include "surface/young_laplace.hpp"
 #include "turbulence/eddy_viscosity.hpp"
 
 namespace mps {
@@ -187,14 +188,7 @@ struct Simulation::Impl {
     // fraction of it above which a low-density particle counts as surface.
     double m_flat = 0;
     static constexpr double kAsymmetry = 0.2;
-    // n/n0 of a particle k = 0, 1, ... lattice rows below a flat lattice surface (within
-    // re_n), whose centre is (k + 1/2) l0 below the surface line: the surface-tension
-    // stage reads a particle's depth off its number density with it.
-    std::vector<double> depth_ratio;
-    // |m_i| of the top row of a flat lattice with the surface stage's weight
-    // (1 - r^2/re_n^2)^2: the scale its bulk test compares with.
-    double m_fit_flat = 0;
-    static constexpr int kCurvaturePasses = 3;  // smoothing of the curvature (measured)
+    YoungLaplaceJump young_laplace;  // the surface tension's geometry
 
     NeighborGrid grid;
     std::vector<double> x_built, z_built;
@@ -293,26 +287,8 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
                 if (r < re_n) mz += c * l0 / r * kernel->w(r, re_n);
             }
         m_flat = std::abs(mz);
-        double mf = 0;
-        for (int a = -m; a <= m; ++a)
-            for (int c = -m; c < 0; ++c) {
-                const double r2 = l0 * l0 * double(a * a + c * c);
-                const double q = 1 - r2 / (re_n * re_n);
-                if (q > 0) mf += c * l0 / std::sqrt(r2) * q * q;
-            }
-        m_fit_flat = std::abs(mf);
-        depth_ratio.clear();
-        for (int k = 0; k <= m; ++k) {
-            double nk = 0;
-            for (int a = -m; a <= m; ++a)
-                for (int c = -m; c <= k; ++c) {
-                    if (a == 0 && c == 0) continue;
-                    const double r = l0 * std::sqrt(double(a * a + c * c));
-                    if (r < re_n) nk += kernel->w(r, re_n);
-                }
-            depth_ratio.push_back(nk / sn.n0);
-        }
     }
+    young_laplace.init(*kernel, l0, re_n, re_g, sn.n0);
     // Verlet skin: the list holds pairs within re_max + skin and is rebuilt once any
     // particle has moved skin / 2 since the last build.
     skin = 0.6 * l0;
@@ -651,169 +627,24 @@ void Simulation::Impl::number_density() {
     }
 }
 
-// Step 3b: surface tension, the third term of the study's correction step,
-//   a_i = sigma k_i n_i delta_s / rho_i,
-// is the continuum surface force of Brackbill, Kothe & Zemach (1992): the gradient of a
-// pressure jump [p] = sigma k across the surface (Young-Laplace). It is applied as that
-// jump, sharply, where the pressure equation and the correction step's gradient see it:
+// Step 3b: surface tension, the third term of the study's correction step, as the
+// Young-Laplace jump sigma k of surface/young_laplace.hpp. The pressure equation and the
+// correction step's gradient apply it:
 //   * a free surface (single phase): the Dirichlet value of a surface water particle is
 //     p_i = sigma k_i instead of 0, and on the outermost layer the gradient is taken
 //     about i's own pressure (p_hat_i = p_i), so lower pressure inside pulls it in: the
-//     term above with the discrete delta_s n of the gradient operator. (The layers below
-//     keep p_hat_i = min: an attraction there clusters particles; measured in
-//     docs/study.md.)
+//     study's term with the discrete delta_s n of the gradient operator. (The layers
+//     below keep p_hat_i = min: an attraction there clusters particles; docs/study.md.)
 //   * the water-air interface: the ghost-fluid shift of Kang, Fedkiw & Liu (2000): in the
 //     pressure equation and the gradient a water particle sees an air neighbour's pressure
-//     plus the jump, an air particle a water neighbour's minus it.
+//     plus the jump, an air particle a water neighbour's minus it (jump_shift()).
 // A force of its own on the surface particles does not work here: a particle whose
 // pressure is pinned to 0 has nothing to push against.
-// Geometry, on the water-only neighbourhood within re_n:
-//   normal    n_i = -m_i/|m_i|, m_i = sum_j (r_j - r_i)/r_ij q_ij, q = (1 - r^2/re^2)^2;
-//   depth     h_i below the surface line, read off n_i/n0 with depth_ratio (a flat lattice);
-//   curvature k_i at the outermost layer from a weighted least-squares parabola through
-//             the surface points x_j + h_j n_j of the surface particles around it,
-//             k = -2c/(1+b^2)^(3/2) for h(s) = a + b s + c s^2 in i's normal frame; the
-//             surface points take the lattice's staircase out of the curve (the contour
-//             idea of Duan, Koshizuka & Chen 2015, on particle data);
-//   smoothing kCurvaturePasses averages over the outer layer, then every particle near it
-//             (deeper water, air) takes the mean of its outer neighbours within re_g
-//             (else re_n). A water-air pair's jump is its water particle's.
-// k > 0 where the water is convex.
 void Simulation::Impl::surface_tension() {
-    const double sigma = s.surface_tension.sigma;
     const long n = static_cast<long>(P.size());
     if (jump.size() != static_cast<size_t>(n)) jump.assign(n, 0.0);
-    if (sigma <= 0) return;  // off: the jump stays 0
-    const Stencil grad = stencil(re_g);
-    const Stencil wide = stencil(re_n);
-    auto water = [&](int j) { return P.kind[j] == Kind::Water && active[j] != 0; };
-    auto fit_weight = [&](double r2) {  // finite at r = 0; the geometry is kernel-free
-        const double q = 1 - r2 / (re_n * re_n);
-        return q * q;
-    };
-    std::vector<double> nx(n, 0.0), nz(n, 0.0), depth(n, 0.0);
-    std::vector<std::uint8_t> has_normal(n, 0);
-    const double n0 = lat.n0_number_density;
-#pragma omp parallel for schedule(static) num_threads(threads)
-    for (long i = 0; i < n; ++i) {
-        if (!water(i)) continue;
-        double mx = 0, mz = 0, ni = 0;
-        for_each_neighbour(
-            wide, i,
-            [&](int, double dx, double dz, double r2) {
-                const double r = std::sqrt(r2);
-                mx += dx * fit_weight(r2) / r;
-                mz += dz * fit_weight(r2) / r;
-                ni += kernel->w(r, re_n);
-            },
-            water);
-        const double len = std::hypot(mx, mz);
-        if (len > 0.05 * m_fit_flat) {  // a particle in the bulk has a balanced neighbourhood
-            nx[i] = -mx / len;
-            nz[i] = -mz / len;
-            has_normal[i] = 1;
-        }
-        // Piecewise linear in n/n0 through the table, to 0 at n = 0.
-        const double f = ni / n0;
-        double h = (depth_ratio.size() - 0.5) * l0;
-        if (f < depth_ratio[0]) {
-            h = 0.5 * l0 * f / depth_ratio[0];
-        } else {
-            for (size_t k = 1; k < depth_ratio.size(); ++k)
-                if (f < depth_ratio[k]) {
-                    const double q = (f - depth_ratio[k - 1]) / (depth_ratio[k] - depth_ratio[k - 1]);
-                    h = (k - 0.5 + q) * l0;
-                    break;
-                }
-        }
-        depth[i] = h;
-    }
-    auto on_surface = [&](int j) { return has_normal[j] && (P.flags[j] & kFreeSurface); };
-    // The outermost layer: surface water with no water neighbour on the outer side of its
-    // normal (within 60 degrees of it).
-    std::vector<std::uint8_t>& outer = outer_layer;
-    outer.assign(n, 0);
-#pragma omp parallel for schedule(static) num_threads(threads)
-    for (long i = 0; i < n; ++i) {
-        if (!water(i) || !on_surface(i)) continue;
-        bool covered = false;
-        for_each_neighbour(
-            grad, i,
-            [&](int, double dx, double dz, double r2) {
-                if (dx * nx[i] + dz * nz[i] > 0.5 * std::sqrt(r2)) covered = true;
-            },
-            water);
-        outer[i] = !covered;
-    }
-    auto outer_only = [&](int j) { return outer[j] != 0; };
-    std::vector<double> curv(n, 0.0), smooth(n, 0.0);
-#pragma omp parallel for schedule(static) num_threads(threads)
-    for (long i = 0; i < n; ++i) {
-        if (!outer[i]) continue;
-        const double tx = -nz[i], tz = nx[i];
-        const double cx = P.x[i] + depth[i] * nx[i], cz = P.z[i] + depth[i] * nz[i];
-        // Normal equations of the weighted fit, sums of q s^k (k = 0..4) and q h s^k;
-        // i's own point is (0, 0) with weight 1 (the lists hold j != i only).
-        double S[5] = {1, 0, 0, 0, 0}, H[3] = {0, 0, 0};
-        for_each_neighbour(
-            wide, i,
-            [&](int j, double, double, double r2) {
-                const double dx = P.x[j] + depth[j] * nx[j] - cx;
-                const double dz = P.z[j] + depth[j] * nz[j] - cz;
-                const double sj = (dx * tx + dz * tz) / l0, hj = (dx * nx[i] + dz * nz[i]) / l0;
-                double sk = fit_weight(r2);
-                for (int k = 0; k < 5; ++k) {
-                    S[k] += sk;
-                    if (k < 3) H[k] += sk * hj;
-                    sk *= sj;
-                }
-            },
-            on_surface);
-        auto det3 = [](double a1, double a2, double a3, double b1, double b2, double b3,
-                       double c1, double c2, double c3) {
-            return a1 * (b2 * c3 - b3 * c2) - a2 * (b1 * c3 - b3 * c1) + a3 * (b1 * c2 - b2 * c1);
-        };
-        // [S0 S1 S2; S1 S2 S3; S2 S3 S4] (a b c) = (H0 H1 H2) by Cramer's rule.
-        const double det = det3(S[0], S[1], S[2], S[1], S[2], S[3], S[2], S[3], S[4]);
-        if (!(std::fabs(det) > 1e-9 * S[0] * S[2] * S[4])) continue;  // too few points
-        const double bb = det3(S[0], H[0], S[2], S[1], H[1], S[3], S[2], H[2], S[4]) / det;
-        const double cc = det3(S[0], S[1], H[0], S[1], S[2], H[1], S[2], S[3], H[2]) / det;
-        // A particle surface cannot carry a radius of curvature below l0.
-        curv[i] = std::clamp(-2 * cc / std::pow(1 + bb * bb, 1.5) / l0, -1 / l0, 1 / l0);
-    }
-    for (int pass = 0; pass < kCurvaturePasses; ++pass) {
-#pragma omp parallel for schedule(static) num_threads(threads)
-        for (long i = 0; i < n; ++i) {
-            if (!outer[i]) continue;
-            double sum = curv[i], wsum = 1;
-            for_each_neighbour(
-                wide, i,
-                [&](int j, double, double, double r2) {
-                    sum += fit_weight(r2) * curv[j];
-                    wsum += fit_weight(r2);
-                },
-                outer_only);
-            smooth[i] = sum / wsum;
-        }
-        std::swap(curv, smooth);
-    }
-#pragma omp parallel for schedule(static) num_threads(threads)
-    for (long i = 0; i < n; ++i) {
-        if (!is_fluid(P.kind[i]) || !active[i]) continue;
-        if (outer[i]) {
-            jump[i] = sigma * curv[i];
-            continue;
-        }
-        // The nearest stretch of the outer layer: within re_g, else within re_n.
-        double sum = 0, count = 0;
-        for (const Stencil* st : {&grad, &wide}) {
-            for_each_neighbour(
-                *st, i, [&](int j, double, double, double) { sum += curv[j]; count += 1; },
-                outer_only);
-            if (count > 0) break;
-        }
-        jump[i] = count > 0 ? sigma * sum / count : 0.0;
-    }
+    if (!tension()) return;  // off: the jump stays 0
+    young_laplace.compute(P, active, grid, s.surface_tension.sigma, threads, jump, outer_layer);
 }
 
 // Step 4a: the pressure equation's rows, one per non-Dirichlet fluid or wall particle.
