@@ -734,7 +734,8 @@ std::vector<Preset> make_presets() {
     list.push_back({"dam-break-paper",
                     "The study's own set-up: l0 = 16 mm, fixed dt = 3 ms, re = 1.6 l0 for "
                     "every operator, water and air, mixing-length turbulence, 4 s, gauges "
-                    "at 0.08 to 0.56 m. Coarse, as printed.",
+                    "at 0.08 to 0.56 m. Coarse, as printed; with re = 1.6 l0 and dt = 3 ms the air "
+                    "clusters and every run here fails within 0.05 s (docs/study.md).",
                     paper});
 
     Settings air = dam_break;
