@@ -4,18 +4,22 @@
 // below is this list, each stage timed into the Profile:
 //   0. eddy viscosity nu_t of the closure (turbulence/eddy_viscosity.hpp)
 //   1. explicit prediction:  u* = u^n + dt [ lap((nu + nu_t) u) + g ],  r* = r^n + dt u*
+//      (the viscous term in sub-steps where a fixed dt breaks nu dt / l0^2 <= 0.1)
 //   2. collisions closer than collision_distance * l0 (restitution e)
 //   3. number density n* at r*; free surface where n* < beta n0 and the neighbours sit
 //      to one side (Dirichlet p = 0); two phases: density smoothed across the interface;
-//      surface tension on the outermost layer
+//      surface tension: the Young-Laplace jump sigma k (surface/young_laplace.hpp)
 //   4. pressure Poisson equation, density-weighted (Khayyer & Gotoh 2013 form):
 //        sum_j a w_ij 2/(rho_i+rho_j) (p_i - p_j) + (kappa/dt^2) p_i
 //            = relax/dt^2 (n*_i - n0)/n0,          a = 2d / (lambda n0)
+//      under surface tension the Dirichlet value is the jump, and across a water-air
+//      pair p_j is seen shifted by it
 //   5. correction with the repulsive gradient of Koshizuka, Nobe & Oka (1998):
 //        u^{n+1} = u* - dt (d/n0) sum_j 2/(rho_i+rho_j) (p_j - p_hat_i) r_ij/|r_ij|^2 w_ij
-//                  + dt a_surface_tension
 //        r^{n+1} = r* + dt (u^{n+1} - u*),  then the walls' planes bound the centres
-//   6. checks: non-finite state, failed solve, escaped water, energy growth.
+//      (surface tension's term of the study is in this gradient: see surface_tension())
+//   6. checks: non-finite state, failed solve, escaped water, energy growth (with the
+//      surface energy sigma L under tension).
 #include "simulation.hpp"
 
 #include <omp.h>
