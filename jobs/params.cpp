@@ -307,13 +307,30 @@ struct Field {
 // The member of a Settings (const or not) that a field reads and writes.
 #define MEMBER(path) [](auto& s) -> auto& { return s.path; }
 
-template <class At>
-Field number(std::string key, At at) {
-    return {std::move(key), Type::Number, {},
-            [at](Settings& s, const Json& v, const std::string& k, Errors& e) {
-                if (auto x = read_number(v, k, e)) at(s) = *x;
+// A field whose JSON value is one scalar: read(v, key, errors) gives it or names the
+// error; the setting is written back as it is.
+template <class At, class Read>
+Field scalar(std::string key, Type type, At at, Read read) {
+    return {std::move(key), type, {},
+            [at, read](Settings& s, const Json& v, const std::string& k, Errors& e) {
+                if (auto x = read(v, k, e)) at(s) = *x;
             },
             [at](const Settings& s) { return Json(at(s)); }};
+}
+
+template <class At>
+Field number(std::string key, At at) {
+    return scalar(std::move(key), Type::Number, at, read_number);
+}
+
+template <class At>
+Field integer(std::string key, At at) {
+    return scalar(std::move(key), Type::Integer, at, read_integer);
+}
+
+template <class At>
+Field boolean(std::string key, At at) {
+    return scalar(std::move(key), Type::Boolean, at, read_boolean);
 }
 
 template <class At>
@@ -326,24 +343,6 @@ Field number_or_null(std::string key, At at) {
                 const std::optional<double>& x = at(s);
                 return x ? Json(*x) : Json(nullptr);
             }};
-}
-
-template <class At>
-Field integer(std::string key, At at) {
-    return {std::move(key), Type::Integer, {},
-            [at](Settings& s, const Json& v, const std::string& k, Errors& e) {
-                if (auto x = read_integer(v, k, e)) at(s) = *x;
-            },
-            [at](const Settings& s) { return Json(at(s)); }};
-}
-
-template <class At>
-Field boolean(std::string key, At at) {
-    return {std::move(key), Type::Boolean, {},
-            [at](Settings& s, const Json& v, const std::string& k, Errors& e) {
-                if (auto x = read_boolean(v, k, e)) at(s) = *x;
-            },
-            [at](const Settings& s) { return Json(at(s)); }};
 }
 
 template <class E, std::size_t N, class At>
