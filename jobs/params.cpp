@@ -1180,6 +1180,23 @@ std::string study_to_json(const StudyRecord& study, const std::vector<JobRecord>
                 indent);
 }
 
+std::string study_list_to_json(const std::vector<StudySummary>& studies) {
+    Json list = Json::array();
+    for (const StudySummary& s : studies) {
+        Json vary = Json::parse(s.study.vary_json, nullptr, false);
+        Json counts = {{"queued", 0}, {"running", 0}, {"succeeded", 0}, {"failed", 0},
+                       {"cancelled", 0}};
+        for (const auto& [status, n] : s.status_counts)
+            if (counts.contains(status)) counts[status] = n;
+        list.push_back({{"id", s.study.id},
+                        {"created_at", s.study.created_at},
+                        {"vary", vary.is_discarded() ? Json(nullptr) : vary},
+                        {"counts", counts},
+                        {"links", {{"self", "/api/studies/" + s.study.id}}}});
+    }
+    return dump({{"studies", list}}, -1);
+}
+
 }  // namespace mps::jobs
 
 namespace mps::jobs {
@@ -1249,6 +1266,10 @@ const char* const kOpenApiPaths = R"json({
       "200": {"description": "tar, entries under {id}/", "content": {"application/x-tar": {}}},
       "404": {"$ref": "#/components/responses/Problem"}}}},
   "/api/studies": {
+    "get": {"summary": "The newest studies with their jobs' status counts",
+      "parameters": [{"name": "limit", "in": "query", "schema": {"type": "integer", "minimum": 1, "maximum": 200, "default": 50}}],
+      "responses": {"200": {"description": "{studies: [{id, created_at, vary, counts, links}]}, newest first", "content": {"application/json": {}}},
+        "422": {"$ref": "#/components/responses/Problem"}}},
     "post": {"summary": "Queue one job per combination of the varied keys", "security": [{"bearer": []}, {}],
       "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/StudyRequest"}}}},
       "responses": {"201": {"description": "the study; Location: /api/studies/{id}", "content": {"application/json": {}}},

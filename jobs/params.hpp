@@ -169,5 +169,8 @@ StudyRequest parse_study(const std::string& json_text, const Limits& limits,
 // stable_until}}: for kernel x turbulence.model, the study's Table 3.
 std::string study_to_json(const StudyRecord& study, const std::vector<JobRecord>& jobs,
                           int indent = -1);
+// GET /api/studies: {studies: [{id, created_at, vary, counts {queued, running, succeeded,
+// failed, cancelled}, links {self}}]}, newest first.
+std::string study_list_to_json(const std::vector<StudySummary>& studies);
 
 }  // namespace mps::jobs

@@ -67,4 +67,10 @@ struct StudyRecord {
     std::string vary_json;  // the "vary" object of the request (key order kept)
 };
 
+// A study in a list: the record and how many of its jobs are in each status.
+struct StudySummary {
+    StudyRecord study;
+    std::vector<std::pair<std::string, int>> status_counts;  // e.g. {"succeeded", 16}
+};
+
 }  // namespace mps::jobs

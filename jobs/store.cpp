@@ -568,6 +568,23 @@ std::optional<StudyRecord> Store::get_study(const std::string& id) {
     return StudyRecord{q.text(0), q.text(1), q.text(2), q.text(3)};
 }
 
+std::vector<StudySummary> Store::list_studies(int limit) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<StudySummary> out;
+    Stmt q(db_, "SELECT id, created_at, base, vary FROM studies ORDER BY rowid DESC LIMIT ?");
+    q.bind(limit);
+    while (q.step() == SQLITE_ROW)
+        out.push_back({StudyRecord{q.text(0), q.text(1), q.text(2), q.text(3)}, {}});
+    Stmt c(db_, "SELECT status, count(*) FROM jobs WHERE study_id = ? GROUP BY status");
+    for (StudySummary& s : out) {
+        c.reset();
+        c.bind(s.study.id);
+        while (c.step() == SQLITE_ROW)
+            s.status_counts.emplace_back(c.text(0), static_cast<int>(c.integer(1)));
+    }
+    return out;
+}
+
 std::vector<JobRecord> Store::study_jobs(const std::string& study_id) {
     std::lock_guard<std::mutex> lock(mutex_);
     return query_jobs("WHERE study_id = ? ORDER BY study_index", {study_id}, 0);

@@ -84,6 +84,8 @@ public:
     // ---- studies ----
     std::optional<StudyRecord> get_study(const std::string& id);
     std::vector<JobRecord> study_jobs(const std::string& study_id);
+    // The newest `limit` studies, newest first, with their jobs' status counts.
+    std::vector<StudySummary> list_studies(int limit);
 
 private:
     explicit Store(sqlite3* db);

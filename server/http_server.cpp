@@ -478,6 +478,17 @@ void HttpServer::Impl::routes_studies() {
         json(res, 201, jobs::study_to_json(record, created));
     });
 
+    svr.Get("/api/studies", guarded([this](const Request& req, Response& res) {
+        long long limit = 50;
+        if (req.has_param("limit")) {
+            limit = parse_count(req.get_param_value("limit"));
+            if (limit < 1 || limit > 200)
+                return problem(res, 422, "invalid query parameters",
+                               {{"limit", "must be an integer in [1, 200]"}});
+        }
+        json(res, 200, jobs::study_list_to_json(store.list_studies(int(limit))));
+    }));
+
     svr.Get(std::string("/api/studies/") + kId, guarded([this](const Request& req, Response& res) {
         const std::string id = req.matches[1];
         auto study = store.get_study(id);

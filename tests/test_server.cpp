@@ -551,6 +551,27 @@ TEST_CASE("server: a study of kernel x closure gives the Table 3 shape", "[serve
     CHECK(s.post("/api/studies", "{oops").status == 400);
     CHECK(s.get("/api/studies/ffffffffffffffff").status == 404);
     CHECK(job_count(s) == 6);
+
+    // The list: a second study comes first, each with its jobs' counts.
+    r = s.post("/api/studies", R"({"base": {"preset": "dam-break", "params": {
+        "particle_spacing": 0.02, "time": {"end": 0.01}}}, "vary": {"kernel": ["KF5"]}})");
+    REQUIRE(r.status == 201);
+    const std::string second = json_value(r.body, "id");
+    const std::string list = s.get("/api/studies").body;
+    INFO(list);
+    const auto at_first = list.find("\"id\":\"" + sid + "\"");
+    const auto at_second = list.find("\"id\":\"" + second + "\"");
+    REQUIRE(at_first != std::string::npos);
+    REQUIRE(at_second != std::string::npos);
+    CHECK(at_second < at_first);  // newest first
+    CHECK(json_value(list, "succeeded", at_first) == "6");
+    CHECK(has(list, "\"self\":\"/api/studies/" + sid + "\""));
+    const std::string one = s.get("/api/studies?limit=1").body;
+    CHECK(has(one, second));
+    CHECK(!has(one, sid));
+    r = s.get("/api/studies?limit=0");
+    CHECK(r.status == 422);
+    CHECK(has(r.body, "\"field\":\"limit\""));
 }
 
 TEST_CASE("server: serves the web folder at /", "[server]") {
