@@ -92,6 +92,8 @@ export const api = {
   frameVtp: async (id, k, signal) =>
     (await request(`/api/jobs/${enc(id)}/frames/${k}.vtp`, { signal })).arrayBuffer(),
   study: (id, signal) => json(`/api/studies/${enc(id)}`, { signal }),
+  /** The newest studies with their jobs' status counts. */
+  studies: (limit = 20) => json(`/api/studies?limit=${limit}`),
   submitStudy: (body) => json("/api/studies", { method: "POST", body }),
 };
 

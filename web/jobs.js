@@ -73,6 +73,9 @@ export class JobList {
       if (!fresh.includes(id) && !kept.includes(id)) { this.items.get(id).li.remove(); this.items.delete(id); }
     }
     this.order = [...fresh, ...kept];
+    // The studies list comes from the server; without it, from the listed jobs.
+    this.studies = await api.studies().then((r) => r.studies, () => null);
+    if (gen !== this.gen) return;
     this.layout();
   }
 
@@ -171,7 +174,12 @@ export class JobList {
 
   layoutStudies() {
     const studies = new Map();
-    for (const id of this.order) {
+    for (const s of this.studies || []) {
+      const c = s.counts || {};
+      const total = Object.values(c).reduce((a, b) => a + b, 0);
+      studies.set(s.id, { id: s.id, jobs: total, live: (c.queued || 0) + (c.running || 0), done: total - (c.queued || 0) - (c.running || 0) });
+    }
+    for (const id of this.studies ? [] : this.order) {
       const job = this.items.get(id).job;
       if (!job.study) continue;
       const s = studies.get(job.study) || { id: job.study, jobs: 0, live: 0, created: job.created_at };
@@ -182,7 +190,8 @@ export class JobList {
     const items = [...studies.values()].map((s) => {
       const a = h("a", { href: `?study=${encodeURIComponent(s.id)}` },
         h("span", { class: `badge ${s.live ? "running" : "succeeded"}`, text: s.live ? "running" : "done" }),
-        h("span", {}, h("code", { text: s.id.slice(0, 8) }), ` ${s.jobs} runs listed`));
+        h("span", {}, h("code", { text: s.id.slice(0, 8) }),
+          s.done === undefined ? ` ${s.jobs} runs listed` : ` ${s.done} of ${s.jobs} runs done`));
       if (s.id === this.selectedStudy) a.setAttribute("aria-current", "page");
       a.addEventListener("click", (e) => {
         if (e.button !== 0 || e.metaKey || e.ctrlKey || e.shiftKey || e.altKey) return;

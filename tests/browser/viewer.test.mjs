@@ -412,6 +412,10 @@ test("study view: kernel x closure table and overlaid free-surface curves", asyn
     assert.ok(countColour(img, colour, 30) > 80, `no curve of colour ${colour}`);
   }
   await page.screenshot({ path: join(artifacts, "study.png"), fullPage: true });
+  // The sidebar lists the study (GET /api/studies) with its jobs done.
+  await page.waitForFunction((id) => [...document.querySelectorAll("#study-list li")].some((li) =>
+    li.textContent.includes(id.slice(0, 8)) && li.textContent.includes("6 of 6 runs done")),
+  study.id, { timeout: 20000 });
   // A cell opens its run.
   await page.click("#study-table tbody tr:first-child td:first-of-type a");
   await page.waitForURL(/\?job=/);
