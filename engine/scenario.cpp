@@ -1,4 +1,4 @@
-// engine/scenario.cpp: the particles of the dam break and the hydrostatic tank
+// engine/scenario.cpp: the particles of the dam break, the hydrostatic tank and the drop
 // (method.md section 2; walls of section 9).
 //
 // Every particle sits on one square lattice of spacing l0 whose cells tile the plane
@@ -7,8 +7,9 @@
 // one and two cells deep are wall particles (they take part in the pressure equation),
 // three and four cells deep are dummy particles (number density only), the usual MPS
 // practice. Inside it, the water column [0, column_width] x [0, column_height] is water
-// (the hydrostatic tank fills the whole length); with phases = water-air every other
-// inner cell up to tank_height is air.
+// (the hydrostatic tank fills the whole length; the drop is a column_width x
+// column_height block centred in the tank, for surface tension); with phases = water-air
+// every other inner cell up to tank_height is air.
 #include <cmath>
 
 #include "simulation.hpp"
@@ -26,6 +27,10 @@ void lay_out(const Settings& s, Visit&& visit) {
         s.scenario == Scenario::Hydrostatic ? g.tank_length : g.column_width;
     const long nx_water = std::lround(water_width / l0);
     const long nz_water = std::lround(g.column_height / l0);
+    // The water block's first cell: at the left wall and the floor, or centred.
+    const bool drop = s.scenario == Scenario::Drop;
+    const long i0 = drop ? (nx_tank - nx_water) / 2 : 0;
+    const long j0 = drop ? (nz_tank - nz_water) / 2 : 0;
     constexpr long kLayers = 4;  // 2 wall + 2 dummy
     for (long j = -kLayers; j < nz_tank; ++j) {
         for (long i = -kLayers; i < nx_tank + kLayers; ++i) {
@@ -35,7 +40,8 @@ void lay_out(const Settings& s, Visit&& visit) {
             const long layer = std::max(out_x, out_z);
             if (layer >= 3) visit(Kind::Dummy, x, z);
             else if (layer >= 1) visit(Kind::Wall, x, z);
-            else if (i < nx_water && j < nz_water) visit(Kind::Water, x, z);
+            else if (i >= i0 && i < i0 + nx_water && j >= j0 && j < j0 + nz_water)
+                visit(Kind::Water, x, z);
             else if (s.phases == PhaseSet::WaterAir) visit(Kind::Air, x, z);
         }
     }

@@ -12,7 +12,7 @@
 
 namespace mps {
 
-enum class Scenario { DamBreak, Hydrostatic };
+enum class Scenario { DamBreak, Hydrostatic, Drop };
 enum class PhaseSet { Water, WaterAir };
 // None is the study's inviscid case (no viscous term at all); Laminar keeps the molecular
 // viscosity only; the other three add an eddy viscosity nu_t to it (method.md section 6).
@@ -86,7 +86,7 @@ struct OutputSettings {
 };
 
 struct Settings {
-    Scenario scenario = Scenario::DamBreak;  // scenario: "dam-break" | "hydrostatic"
+    Scenario scenario = Scenario::DamBreak;  // scenario: "dam-break" | "hydrostatic" | "drop"
     double particle_spacing = 0.0073;        // particle_spacing: l0 (m)
     PhaseSet phases = PhaseSet::Water;       // phases: "water" | "water-air"
     int dimension = 2;                       // dimension: only 2 for now

@@ -87,7 +87,7 @@ std::vector<FieldError> Simulation::validate(const Settings& s, const Limits& li
     positive("geometry.column_height", g.column_height);
     positive("geometry.tank_length", g.tank_length);
     positive("geometry.tank_height", g.tank_height);
-    if (s.scenario == Scenario::DamBreak && g.column_width > g.tank_length)
+    if (s.scenario != Scenario::Hydrostatic && g.column_width > g.tank_length)
         bad("geometry.column_width",
             fmt2("the column (%g m) must fit in the tank (tank_length %g m)", g.column_width,
                  g.tank_length));

@@ -137,9 +137,10 @@ struct Name {
     const char* text;
 };
 
-constexpr std::array<Name<Scenario>, 2> kScenarios{{
+constexpr std::array<Name<Scenario>, 3> kScenarios{{
     {Scenario::DamBreak, "dam-break"},
     {Scenario::Hydrostatic, "hydrostatic"},
+    {Scenario::Drop, "drop"},
 }};
 constexpr std::array<Name<PhaseSet>, 2> kPhaseSets{{
     {PhaseSet::Water, "water"},
@@ -166,7 +167,7 @@ constexpr bool complete(const std::array<Name<E>, N>& names, E last) {
         if (static_cast<std::size_t>(names[i].value) != i) return false;
     return static_cast<std::size_t>(last) + 1 == N;
 }
-static_assert(complete(kScenarios, Scenario::Hydrostatic));
+static_assert(complete(kScenarios, Scenario::Drop));
 static_assert(complete(kPhaseSets, PhaseSet::WaterAir));
 static_assert(complete(kTurbulenceModels, TurbulenceModel::Smagorinsky));
 static_assert(complete(kSolverKinds, SolverKind::Cholmod));
@@ -758,6 +759,23 @@ std::vector<Preset> make_presets() {
                     "Still water 0.1 m deep filling a 0.2 m tank: pressure should settle to "
                     "rho g (h - z) and the surface stay flat; l0 = 5 mm, 1 s.",
                     still});
+
+    Settings drop;
+    drop.scenario = Scenario::Drop;
+    drop.particle_spacing = 0.0005;
+    drop.geometry.column_width = drop.geometry.column_height = 0.01;
+    drop.geometry.tank_length = drop.geometry.tank_height = 0.03;
+    drop.fluid.gravity = 0;
+    drop.fluid.water_viscosity = 1e-4;
+    drop.surface_tension.sigma = 0.0728;
+    drop.time.end = 0.3;
+    drop.output.frame_interval = 0.01;
+    drop.output.gauges = {};
+    list.push_back({"drop",
+                    "A 10 mm square of water without gravity, sigma = 0.0728 N/m, "
+                    "nu = 1e-4 m^2/s, l0 = 0.5 mm: surface tension pulls it round and the "
+                    "pressure inside settles to sigma/R (12.9 Pa); 0.3 s.",
+                    drop});
     return list;
 }
 

@@ -36,7 +36,7 @@ struct Preset {
 inline constexpr const char* kDefaultPreset = "dam-break";
 
 // Every preset, in a fixed order: dam-break, dam-break-fine, dam-break-paper,
-// dam-break-air, hydrostatic.
+// dam-break-air, hydrostatic, drop.
 const std::vector<Preset>& presets();
 // The preset of that name, or null.
 const Preset* find_preset(const std::string& name);

@@ -77,7 +77,7 @@ std::string all_errors(const ParseResult& r) {
 
 TEST_CASE("every preset parses by name and passes validation", "[params]") {
     const std::vector<std::string> expected = {"dam-break", "dam-break-fine", "dam-break-paper",
-                                               "dam-break-air", "hydrostatic"};
+                                               "dam-break-air", "hydrostatic", "drop"};
     REQUIRE(presets().size() == expected.size());
     for (std::size_t i = 0; i < expected.size(); ++i) {
         const Preset& p = presets()[i];
@@ -98,7 +98,8 @@ TEST_CASE("every preset parses by name and passes validation", "[params]") {
         CHECK(same_settings(cli.settings, p.settings));
     }
     CHECK(find_preset("dam-brake") == nullptr);
-    CHECK(preset_names() == "dam-break, dam-break-fine, dam-break-paper, dam-break-air, hydrostatic");
+    CHECK(preset_names() ==
+          "dam-break, dam-break-fine, dam-break-paper, dam-break-air, hydrostatic, drop");
 }
 
 TEST_CASE("presets hold the values they promise", "[params]") {
@@ -290,7 +291,7 @@ TEST_CASE("bad enumeration values list the allowed ones", "[params]") {
     REQUIRE(r.errors.size() == 5);
     const FieldError* e = error_on(r, "scenario");
     REQUIRE(e);
-    CHECK(contains(e->message, "\"dam-break\" or \"hydrostatic\""));
+    CHECK(contains(e->message, "\"dam-break\", \"hydrostatic\" or \"drop\""));
     CHECK(contains(e->message, "got string \"dambreak\""));
     REQUIRE(error_on(r, "phases"));
     CHECK(contains(error_on(r, "phases")->message, "\"water-air\""));
