@@ -155,6 +155,37 @@ void check_grid_against_brute_force(const std::vector<double>& x, const std::vec
 
 }  // namespace
 
+TEST_CASE("the drop scenario centres its block of water in the tank", "[scenario]") {
+    Settings s;
+    s.scenario = Scenario::Drop;
+    s.particle_spacing = 0.0005;
+    s.geometry.column_width = 0.01;   // 20 particles
+    s.geometry.column_height = 0.006; // 12 particles
+    s.geometry.tank_length = s.geometry.tank_height = 0.03;
+    const Particles p = build_scenario(s);
+    double cx = 0, cz = 0, xmin = 1, xmax = 0, zmin = 1, zmax = 0;
+    long water = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        if (p.kind[i] != Kind::Water) continue;
+        ++water;
+        cx += p.x[i];
+        cz += p.z[i];
+        xmin = std::min(xmin, p.x[i]);
+        xmax = std::max(xmax, p.x[i]);
+        zmin = std::min(zmin, p.z[i]);
+        zmax = std::max(zmax, p.z[i]);
+    }
+    CHECK(water == 20 * 12);
+    CHECK(cx / water == Approx(0.015).margin(1e-12));
+    CHECK(cz / water == Approx(0.015).margin(1e-12));
+    CHECK(xmax - xmin == Approx(19 * 0.0005));
+    CHECK(zmax - zmin == Approx(11 * 0.0005));
+    CHECK(p.count(Kind::Air) == 0);
+    s.phases = PhaseSet::WaterAir;  // air fills the rest of the box
+    CHECK(build_scenario(s).count(Kind::Air) == 60 * 60 - 20 * 12);
+    CHECK(estimate_particles(s).air == 60 * 60 - 20 * 12);
+}
+
 TEST_CASE("neighbour grid lists exactly the pairs brute force finds", "[neighbors]") {
     std::mt19937_64 rng(20240611);
     std::uniform_real_distribution<double> ux(-0.3, 0.7), uz(0.0, 0.45), unit(0.0, 1.0);
