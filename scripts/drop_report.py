@@ -10,25 +10,15 @@ round; the pressure of the water within R/2 of its centroid, averaged over the f
 from 0.2 s to 0.4 s, is compared with sigma/R, R the radius of a disc of the square's
 area. A run the energy check stopped is marked unstable.
 """
-import argparse, array, glob, json, math, os, struct, subprocess, sys
+import argparse, glob, json, math, os, subprocess, sys
+
+from mpsf import read_frame
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MPS_RUN = os.path.join(ROOT, "build", "bin", "mps-run")
 L0, SIGMA = 0.0005, 0.0728
 SIZES = [14, 20, 30, 40]
 VISCOSITIES = [2e-4, 1e-4, 5e-5, 3e-5]
-
-
-def read_frame(path):
-    """(t, x, z, p, kind) of one .mpsf frame (service.md's layout)."""
-    b = open(path, "rb").read()
-    n = struct.unpack_from("<I", b, 8)[0]
-    t = struct.unpack_from("<d", b, 16)[0]
-    def arr(k):
-        a = array.array("f")
-        a.frombytes(b[24 + 4 * n * k: 24 + 4 * n * (k + 1)])
-        return a
-    return t, arr(0), arr(1), arr(4), b[24 + 20 * n: 24 + 21 * n]
 
 
 def interior_pressure(d, radius, t_from):

@@ -8,7 +8,9 @@ Cases: the dam break at L/10, L/20 and L/40 (l0 = 14.6, 7.3, 3.65 mm) to 1 s, co
 with Martin & Moyce (1952); the hydrostatic tank (l0 = 5 mm and 2.5 mm) to 2 s, whose
 pressure, averaged over the frames after 1 s, is compared with rho g (H - z).
 """
-import argparse, array, csv, glob, json, math, os, struct, subprocess, sys
+import argparse, csv, glob, json, math, os, subprocess, sys
+
+from mpsf import read_frame
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MPS_RUN = os.path.join(ROOT, "build", "bin", "mps-run")
@@ -66,17 +68,6 @@ def mean_abs_err(rows):
 def mean_err(rows):
     e = [(z - Z) / Z for _, Z, z in rows if z is not None]
     return sum(e) / len(e) if e else float("nan")
-
-
-def read_frame(path):
-    b = open(path, "rb").read()
-    n = struct.unpack_from("<I", b, 8)[0]
-    t = struct.unpack_from("<d", b, 16)[0]
-    def arr(k):
-        a = array.array("f")
-        a.frombytes(b[24 + 4 * n * k: 24 + 4 * n * (k + 1)])
-        return a
-    return t, arr(0), arr(1), arr(4), b[24 + 20 * n: 24 + 21 * n]
 
 
 def hydrostatic(d, params, t_from):
