@@ -142,6 +142,10 @@ int run_one(int argc, char** argv) {
     if (res.front_error)
         std::printf("front vs Martin & Moyce (1952): mean |error| %.1f %%\n",
                     100 * *res.front_error);
+    if (res.young_laplace)
+        std::printf("Young-Laplace: %.3g Pa inside (second half) vs sigma/R = %.3g Pa (%+.1f %%)\n",
+                    res.young_laplace->interior_pressure, res.young_laplace->sigma_over_r,
+                    100 * (res.young_laplace->interior_pressure / res.young_laplace->sigma_over_r - 1));
     if (res.limit_violations > 0)
         std::printf("warning: %ld steps of the fixed time.dt broke the Courant or viscous limit "
                     "(largest C = %.3g)\n",

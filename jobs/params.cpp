@@ -860,6 +860,11 @@ std::string result_to_json(const RunResult& r, int indent) {
     j["max_viscous_substeps"] = r.max_viscous_substeps;
     j["mean_free_surface_count"] = finite_or_null(r.mean_free_surface_count);
     j["front_error"] = r.front_error ? finite_or_null(*r.front_error) : Json(nullptr);
+    j["young_laplace"] =
+        r.young_laplace
+            ? Json{{"sigma_over_r", finite_or_null(r.young_laplace->sigma_over_r)},
+                   {"interior_pressure", finite_or_null(r.young_laplace->interior_pressure)}}
+            : Json(nullptr);
     j["lattice"] = {{"n0_number_density", finite_or_null(r.lattice.n0_number_density)},
                     {"n0_gradient", finite_or_null(r.lattice.n0_gradient)},
                     {"n0_laplacian", finite_or_null(r.lattice.n0_laplacian)},

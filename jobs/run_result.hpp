@@ -25,6 +25,13 @@ struct RunResult {
     int max_viscous_substeps = 1;      // > 1: a fixed dt's viscous term was split
     double mean_free_surface_count = 0;
     std::optional<double> front_error; // mean relative error of front_x vs Martin & Moyce
+    // Scenario drop with surface tension: sigma/R and the interior pressure averaged over
+    // the statistics rows of the run's second half (Pa).
+    struct YoungLaplace {
+        double sigma_over_r = 0;
+        double interior_pressure = 0;
+    };
+    std::optional<YoungLaplace> young_laplace;
     LatticeConstants lattice;
     Profile profile;                   // seconds per stage
 };

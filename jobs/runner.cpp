@@ -93,8 +93,18 @@ RunOutcome run_to_folder(const Settings& settings, const Limits& limits,
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     };
     double last_progress = -1;
+    // A drop under surface tension: its interior pressure over the run's second half.
+    const bool drop = settings.scenario == Scenario::Drop && settings.surface_tension.sigma > 0;
+    double drop_sum = 0, drop_radius = 0;
+    long drop_samples = 0;
 
     auto record_stats = [&]() -> bool {
+        if (drop && sim->time() >= 0.5 * settings.time.end) {
+            const DropPressure d = drop_pressure(sim->particles(), settings.particle_spacing);
+            drop_sum += d.interior_pressure;
+            drop_radius = d.radius;
+            ++drop_samples;
+        }
         StatsRow row = sim->measure();
         if (!csv.append(row)) {
             out.error = csv.error();
@@ -183,6 +193,9 @@ RunOutcome run_to_folder(const Settings& settings, const Limits& limits,
     for (const StatsRow& r : rows) fs_sum += r.free_surface_count;
     res.mean_free_surface_count = rows.empty() ? 0.0 : fs_sum / rows.size();
     res.front_error = front_error(rows, settings);
+    if (drop_samples > 0 && drop_radius > 0)
+        res.young_laplace = RunResult::YoungLaplace{settings.surface_tension.sigma / drop_radius,
+                                                    drop_sum / drop_samples};
     res.lattice = sim->lattice();
     res.profile = sim->profile();
     if (!write_text(root / "result.json", result_to_json(res), &out.error)) return out;

@@ -60,4 +60,30 @@ std::optional<double> front_error(const std::vector<StatsRow>& rows, const Setti
     return sum / count;
 }
 
+DropPressure drop_pressure(const Particles& p, double l0) {
+    DropPressure out;
+    double cx = 0, cz = 0;
+    long n = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        if (p.kind[i] != Kind::Water || (p.flags[i] & kEscaped)) continue;
+        cx += p.x[i];
+        cz += p.z[i];
+        ++n;
+    }
+    if (n == 0) return out;
+    cx /= n;
+    cz /= n;
+    out.radius = std::sqrt(double(n) * l0 * l0 / M_PI);
+    double sum = 0;
+    long inside = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        if (p.kind[i] != Kind::Water || (p.flags[i] & kEscaped)) continue;
+        if (std::hypot(p.x[i] - cx, p.z[i] - cz) >= 0.5 * out.radius) continue;
+        sum += p.p[i];
+        ++inside;
+    }
+    out.interior_pressure = inside > 0 ? sum / inside : 0.0;
+    return out;
+}
+
 }  // namespace mps::jobs

@@ -28,4 +28,13 @@ std::optional<double> front_error(const std::vector<StatsRow>& rows, const Setti
 std::vector<double> simulated_front(const std::vector<StatsRow>& rows, const Settings& s,
                                     double time_shift = 0.0);
 
+// Young-Laplace in 2D for a drop: p_inside = sigma / R, R the radius of a disc of the
+// water's area (N l0^2). interior_pressure is the mean pressure of the water within R/2
+// of its centroid (Pa); radius is R (m).
+struct DropPressure {
+    double radius = 0;
+    double interior_pressure = 0;
+};
+DropPressure drop_pressure(const Particles& p, double l0);
+
 }  // namespace mps::jobs

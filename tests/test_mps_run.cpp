@@ -108,6 +108,7 @@ TEST_CASE("mps-run writes every output of a run", "[mps-run]") {
     CHECK(result.find("\"stable_until\"") != std::string::npos);
     CHECK(result.find("\"steps\"") != std::string::npos);
     CHECK(result.find("\"wall_time_s\"") != std::string::npos);
+    CHECK(result.find("\"young_laplace\": null") != std::string::npos);  // not a drop
     const ParticleCounts counts = estimate_particles(s);
     CHECK(result.find("\"water\": " + std::to_string(counts.water)) != std::string::npos);
     CHECK(counts.water == 200);
@@ -215,6 +216,24 @@ TEST_CASE("mps-run takes a params file as its first argument", "[mps-run]") {
         CHECK(p.settings.time.end == 0.04);
         CHECK(fs::exists(second / "result.json"));
     }
+}
+
+TEST_CASE("mps-run drop reports the Young-Laplace pressure", "[mps-run][surface-tension]") {
+    TempDir tmp;
+    const fs::path dir = tmp.path / "drop";
+    const Run r = mps_run(tmp, {"drop", "--out", dir.string()});
+    INFO("stdout:\n" << r.out << "stderr:\n" << r.err);
+    REQUIRE(r.status == 0);
+    CHECK(r.out.find("Young-Laplace: ") != std::string::npos);
+    const std::string result = slurp(dir / "result.json");
+    auto number = [&](const std::string& key) {
+        const std::size_t at = result.find("\"" + key + "\": ");
+        REQUIRE(at != std::string::npos);
+        return std::strtod(result.c_str() + at + key.size() + 4, nullptr);
+    };
+    const double expected = 0.0728 / (0.01 / std::sqrt(M_PI));  // sigma / R, 12.9 Pa
+    CHECK(number("sigma_over_r") == Approx(expected).epsilon(1e-9));
+    CHECK(number("interior_pressure") == Approx(expected).epsilon(0.08));  // -4.4 % measured
 }
 
 TEST_CASE("mps-run rejects bad input with status 2, naming the field", "[mps-run]") {
