@@ -227,6 +227,8 @@ export class JobView {
         ["particle-steps/s", formatNumber(r.particle_steps_per_s)],
         ["mean free-surface count", formatNumber(r.mean_free_surface_count)],
         ["front error vs Martin & Moyce", Number.isFinite(r.front_error) ? `${(100 * r.front_error).toFixed(1)} %` : null],
+        ["pressure inside vs sigma/R", r.young_laplace ? `${formatNumber(r.young_laplace.interior_pressure, 3)} Pa vs ` +
+          `${formatNumber(r.young_laplace.sigma_over_r, 3)} Pa` : null],
       );
     }
     const kv = this.$("job-result");
