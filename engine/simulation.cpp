@@ -234,8 +234,7 @@ struct Simulation::Impl {
     double jump_shift(int i, int j) const {
         const Kind a = P.kind[i], c = P.kind[j];
         if (a == c || !is_fluid(a) || !is_fluid(c)) return 0.0;
-        const double J = a == Kind::Water ? jump[i] : jump[j];  // the water particle's
-        return a == Kind::Water ? J : -J;
+        return a == Kind::Water ? jump[i] : -jump[j];  // the water particle's jump
     }
     // A Dirichlet particle's pressure: the jump for water (against the void), else 0.
     double dirichlet_value(int i) const { return P.kind[i] == Kind::Water ? jump[i] : 0.0; }

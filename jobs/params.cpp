@@ -1121,6 +1121,13 @@ StudyRequest parse_study(const std::string& json_text, const Limits& limits,
     return r;
 }
 
+namespace {
+// Every job status at 0, to be counted up.
+Json zero_status_counts() {
+    return {{"queued", 0}, {"running", 0}, {"succeeded", 0}, {"failed", 0}, {"cancelled", 0}};
+}
+}  // namespace
+
 std::string study_to_json(const StudyRecord& study, const std::vector<JobRecord>& jobs,
                           int indent) {
     Json vary = Json::parse(study.vary_json, nullptr, false);
@@ -1141,7 +1148,7 @@ std::string study_to_json(const StudyRecord& study, const std::vector<JobRecord>
         }
         return out;
     };
-    Json counts = {{"queued", 0}, {"running", 0}, {"succeeded", 0}, {"failed", 0}, {"cancelled", 0}};
+    Json counts = zero_status_counts();
     Json runs = Json::array(), job_list = Json::array();
     auto result_of = [](const JobRecord& j, const char* key) {
         const Json r = embedded(j.result_json);
@@ -1207,8 +1214,7 @@ std::string study_list_to_json(const std::vector<StudySummary>& studies) {
     Json list = Json::array();
     for (const StudySummary& s : studies) {
         Json vary = Json::parse(s.study.vary_json, nullptr, false);
-        Json counts = {{"queued", 0}, {"running", 0}, {"succeeded", 0}, {"failed", 0},
-                       {"cancelled", 0}};
+        Json counts = zero_status_counts();
         for (const auto& [status, n] : s.status_counts)
             if (counts.contains(status)) counts[status] = n;
         list.push_back({{"id", s.study.id},

@@ -92,6 +92,15 @@ long long parse_count(const std::string& s) {
     return v;
 }
 
+// ?limit= of a list: 50 by default, else an integer in [1, 200] (an error added if not).
+int list_limit(const httplib::Request& req, std::vector<FieldError>& errors) {
+    if (!req.has_param("limit")) return 50;
+    const long long limit = parse_count(req.get_param_value("limit"));
+    if (limit >= 1 && limit <= 200) return static_cast<int>(limit);
+    errors.push_back({"limit", "must be an integer in [1, 200]"});
+    return 0;
+}
+
 bool read_whole(const std::string& path, std::string* out) {
     std::ifstream in(path, std::ios::binary);
     if (!in) return false;
@@ -308,18 +317,14 @@ void HttpServer::Impl::routes_jobs() {
                                    std::end(kStatuses))
             errors.push_back({"status", "must be one of queued, running, succeeded, failed, "
                                         "cancelled"});
-        long long limit = 50;
-        if (req.has_param("limit")) {
-            limit = parse_count(req.get_param_value("limit"));
-            if (limit < 1 || limit > 200) errors.push_back({"limit", "must be an integer in [1, 200]"});
-        }
+        const int limit = list_limit(req, errors);
         long long cursor = 0;
         if (req.has_param("cursor")) {
             cursor = parse_count(req.get_param_value("cursor"));
             if (cursor < 1) errors.push_back({"cursor", "must be the next value of a previous page"});
         }
         if (!errors.empty()) return problem(res, 422, "invalid query parameters", errors);
-        json(res, 200, jobs::job_page_to_json(store.list_jobs(status, int(limit), cursor)));
+        json(res, 200, jobs::job_page_to_json(store.list_jobs(status, limit, cursor)));
     }));
 
     svr.Get(std::string("/api/jobs/") + kId, guarded([this](const Request& req, Response& res) {
@@ -479,14 +484,10 @@ void HttpServer::Impl::routes_studies() {
     });
 
     svr.Get("/api/studies", guarded([this](const Request& req, Response& res) {
-        long long limit = 50;
-        if (req.has_param("limit")) {
-            limit = parse_count(req.get_param_value("limit"));
-            if (limit < 1 || limit > 200)
-                return problem(res, 422, "invalid query parameters",
-                               {{"limit", "must be an integer in [1, 200]"}});
-        }
-        json(res, 200, jobs::study_list_to_json(store.list_studies(int(limit))));
+        std::vector<FieldError> errors;
+        const int limit = list_limit(req, errors);
+        if (!errors.empty()) return problem(res, 422, "invalid query parameters", errors);
+        json(res, 200, jobs::study_list_to_json(store.list_studies(limit)));
     }));
 
     svr.Get(std::string("/api/studies/") + kId, guarded([this](const Request& req, Response& res) {

@@ -14,6 +14,7 @@
 #include "temp_dir.hpp"
 #include "simulation.hpp"
 #include "turbulence/eddy_viscosity.hpp"
+#include "validation_data.hpp"
 
 using namespace mps;
 namespace fs = std::filesystem;
@@ -237,14 +238,18 @@ struct DropResult {
     bool stable = false;
 };
 
+// The centroid of all the particles (the drops below are water only).
+std::pair<double, double> centroid(const Particles& q) {
+    double cx = 0, cz = 0;
+    for (size_t i = 0; i < q.size(); ++i) { cx += q.x[i]; cz += q.z[i]; }
+    return {cx / q.size(), cz / q.size()};
+}
+
 // The reach of the water along the diagonals over its reach along the axes: the largest
 // distance from the centroid of a particle within 10 degrees of each of the eight
 // directions. sqrt(2) for the lattice square, 1 for a disc.
 double squareness(const Particles& q) {
-    double cx = 0, cz = 0;
-    for (size_t i = 0; i < q.size(); ++i) { cx += q.x[i]; cz += q.z[i]; }
-    cx /= q.size();
-    cz /= q.size();
+    const auto [cx, cz] = centroid(q);
     double reach[8] = {0, 0, 0, 0, 0, 0, 0, 0};
     for (size_t i = 0; i < q.size(); ++i) {
         const double dx = q.x[i] - cx, dz = q.z[i] - cz;
@@ -287,19 +292,8 @@ DropResult square_drop(int m, double end, double sigma = 0.0728) {
     int samples = 0;
     while (sim->step()) {
         if (sim->time() < 0.5 * end) continue;
-        const Particles& q = sim->particles();
-        double cx = 0, cz = 0;
-        for (size_t i = 0; i < q.size(); ++i) { cx += q.x[i]; cz += q.z[i]; }
-        cx /= q.size();
-        cz /= q.size();
-        double pin = 0;
-        int inside = 0;
-        for (size_t i = 0; i < q.size(); ++i)
-            if (std::hypot(q.x[i] - cx, q.z[i] - cz) < 0.5 * radius) {
-                pin += q.p[i];
-                ++inside;
-            }
-        sum += pin / inside;
+        // Mean pressure of the water within R/2 of its centroid.
+        sum += jobs::drop_pressure(sim->particles(), l0).interior_pressure;
         ++samples;
     }
     out.jump = sum / samples;
@@ -371,10 +365,7 @@ TEST_CASE("a strained drop oscillates at Rayleigh's capillary frequency", "[surf
         if (sim->time() < next) continue;
         next += 0.0025;
         const Particles& q = sim->particles();
-        double cx = 0, cz = 0;
-        for (size_t i = 0; i < q.size(); ++i) { cx += q.x[i]; cz += q.z[i]; }
-        cx /= q.size();
-        cz /= q.size();
+        const auto [cx, cz] = centroid(q);
         double ixx = 0, izz = 0;
         for (size_t i = 0; i < q.size(); ++i) {
             ixx += (q.x[i] - cx) * (q.x[i] - cx);

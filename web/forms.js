@@ -4,6 +4,8 @@
 // in `errors[].field`) holding the control(s) and a `.field-error` paragraph. Values are
 // not checked here: the server is the authority and its message is shown as given.
 
+import { h } from "./util.js";
+
 /** A text input's value as the server should see it: a number if it reads as one. */
 export function numberOrText(input) {
   const raw = input.value.trim();
@@ -100,4 +102,38 @@ export function showErrors(form, general, errors, { detail = "", prefixes = ["pa
   }
   if (first) first.focus();
   else if (!general.hidden) general.focus();
+}
+
+/** Fills a preset <select> and returns the presets by name. */
+export function fillPresets(select, presets) {
+  select.replaceChildren(...presets.map((p) => h("option", { value: p.name, text: p.name })));
+  return new Map(presets.map((p) => [p.name, p]));
+}
+
+/**
+ * What the job and the study forms share: the general error and status lines, a preset
+ * <select> whose choice fills the fields (applyPreset(), the subclass's), and submit().
+ * ids: {error, status, preset} of the form's elements.
+ */
+export class PresetForm {
+  constructor(form, { onSubmitted }, ids) {
+    this.form = form;
+    this.onSubmitted = onSubmitted;
+    this.general = form.querySelector(`#${ids.error}`);
+    this.status = form.querySelector(`#${ids.status}`);
+    this.preset = form.querySelector(`#${ids.preset}`);
+    this.presets = new Map();
+    this.preset.addEventListener("change", () => this.applyPreset());
+    form.addEventListener("submit", (e) => { e.preventDefault(); this.submit(); });
+  }
+
+  setPresets(presets) {
+    this.presets = fillPresets(this.preset, presets);
+    this.applyPreset();
+  }
+
+  /** The preset chosen in the select, or undefined. */
+  chosenPreset() {
+    return this.presets.get(this.preset.value);
+  }
 }

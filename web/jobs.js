@@ -3,7 +3,7 @@
 // (POST /api/jobs), showing the server's 422 field errors next to the fields.
 
 import { api, ApiError } from "./api.js";
-import { clearErrors, showErrors, numberOrText, setPath, deepMerge } from "./forms.js";
+import { clearErrors, showErrors, numberOrText, setPath, deepMerge, PresetForm } from "./forms.js";
 import { describeParams, statusOf, formatSeconds, formatNumber, h, LIVE_STATUSES } from "./util.js";
 
 const PAGE = 30;
@@ -73,9 +73,10 @@ export class JobList {
       if (!fresh.includes(id) && !kept.includes(id)) { this.items.get(id).li.remove(); this.items.delete(id); }
     }
     this.order = [...fresh, ...kept];
-    // The studies list comes from the server; without it, from the listed jobs.
-    this.studies = await api.studies().then((r) => r.studies, () => null);
+    // The studies list comes from the server; after an error the last one stays.
+    const studies = await api.studies().then((r) => r.studies, () => null);
     if (gen !== this.gen) return;
+    if (studies) this.studies = studies;
     this.layout();
   }
 
@@ -173,25 +174,13 @@ export class JobList {
   }
 
   layoutStudies() {
-    const studies = new Map();
-    for (const s of this.studies || []) {
+    const items = (this.studies || []).map((s) => {
       const c = s.counts || {};
       const total = Object.values(c).reduce((a, b) => a + b, 0);
-      studies.set(s.id, { id: s.id, jobs: total, live: (c.queued || 0) + (c.running || 0), done: total - (c.queued || 0) - (c.running || 0) });
-    }
-    for (const id of this.studies ? [] : this.order) {
-      const job = this.items.get(id).job;
-      if (!job.study) continue;
-      const s = studies.get(job.study) || { id: job.study, jobs: 0, live: 0, created: job.created_at };
-      s.jobs++;
-      if (LIVE_STATUSES.has(job.status)) s.live++;
-      studies.set(job.study, s);
-    }
-    const items = [...studies.values()].map((s) => {
+      const live = (c.queued || 0) + (c.running || 0);
       const a = h("a", { href: `?study=${encodeURIComponent(s.id)}` },
-        h("span", { class: `badge ${s.live ? "running" : "succeeded"}`, text: s.live ? "running" : "done" }),
-        h("span", {}, h("code", { text: s.id.slice(0, 8) }),
-          s.done === undefined ? ` ${s.jobs} runs listed` : ` ${s.done} of ${s.jobs} runs done`));
+        h("span", { class: `badge ${live ? "running" : "succeeded"}`, text: live ? "running" : "done" }),
+        h("span", {}, h("code", { text: s.id.slice(0, 8) }), ` ${total - live} of ${total} runs done`));
       if (s.id === this.selectedStudy) a.setAttribute("aria-current", "page");
       a.addEventListener("click", (e) => {
         if (e.button !== 0 || e.metaKey || e.ctrlKey || e.shiftKey || e.altKey) return;
@@ -219,33 +208,15 @@ function get(obj, dotted) {
   return dotted.split(".").reduce((o, k) => (o && typeof o === "object" ? o[k] : undefined), obj);
 }
 
-/** Fills a preset <select> and returns the presets by name. */
-export function fillPresets(select, presets) {
-  select.replaceChildren(...presets.map((p) => h("option", { value: p.name, text: p.name })));
-  return new Map(presets.map((p) => [p.name, p]));
-}
-
-export class JobForm {
-  constructor(form, { onSubmitted }) {
-    this.form = form;
-    this.onSubmitted = onSubmitted;
-    this.general = form.querySelector("#job-form-error");
-    this.status = form.querySelector("#job-form-status");
-    this.preset = form.querySelector("#f-preset");
+export class JobForm extends PresetForm {
+  constructor(form, options) {
+    super(form, options, { error: "job-form-error", status: "job-form-status", preset: "f-preset" });
     this.presetDesc = form.querySelector("#f-preset-desc");
-    this.presets = new Map();
-    this.preset.addEventListener("change", () => this.applyPreset());
     form.querySelector("#f-model").addEventListener("change", () => this.updateEddyHint());
-    form.addEventListener("submit", (e) => { e.preventDefault(); this.submit(); });
-  }
-
-  setPresets(presets) {
-    this.presets = fillPresets(this.preset, presets);
-    this.applyPreset();
   }
 
   applyPreset() {
-    const p = this.presets.get(this.preset.value);
+    const p = this.chosenPreset();
     if (!p) return;
     this.presetDesc.textContent = p.description || "";
     for (const [id, key] of JOB_FIELDS) {

@@ -5,8 +5,7 @@
 
 import { api, ApiError } from "./api.js";
 import { LinePlot } from "./plot.js";
-import { clearErrors, showErrors, numberOrText, setPath } from "./forms.js";
-import { fillPresets } from "./jobs.js";
+import { clearErrors, showErrors, numberOrText, setPath, PresetForm } from "./forms.js";
 import { h, parseCsv, staticText, formatNumber, LIVE_STATUSES } from "./util.js";
 
 const POLL_MS = 2000;
@@ -295,29 +294,17 @@ const KERNELS = ["KF1", "KF2", "KF3", "KF4", "KF5", "KF6"];
 const MODELS = [["none", true], ["laminar", false], ["constant", true], ["mixing-length", true], ["smagorinsky", false]];
 
 /** The form that submits a kernel x closure study (POST /api/studies). */
-export class StudyForm {
-  constructor(form, { onSubmitted }) {
-    this.form = form;
-    this.onSubmitted = onSubmitted;
-    this.general = form.querySelector("#study-form-error");
-    this.status = form.querySelector("#study-form-status");
-    this.preset = form.querySelector("#s-preset");
-    this.presets = new Map();
+export class StudyForm extends PresetForm {
+  constructor(form, options) {
+    super(form, options, { error: "study-form-error", status: "study-form-status", preset: "s-preset" });
     const checks = (box, name, items) => box.replaceChildren(...items.map(([v, on]) =>
       h("label", {}, h("input", { type: "checkbox", name, value: v, checked: on }), v)));
     checks(form.querySelector("#s-kernels"), "kernel", KERNELS.map((k) => [k, true]));
     checks(form.querySelector("#s-models"), "model", MODELS);
-    this.preset.addEventListener("change", () => this.applyPreset());
-    form.addEventListener("submit", (e) => { e.preventDefault(); this.submit(); });
-  }
-
-  setPresets(presets) {
-    this.presets = fillPresets(this.preset, presets);
-    this.applyPreset();
   }
 
   applyPreset() {
-    const p = this.presets.get(this.preset.value);
+    const p = this.chosenPreset();
     if (!p) return;
     const q = p.params;
     this.form.querySelector("#s-phases").value = q.phases;
