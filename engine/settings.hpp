@@ -68,9 +68,9 @@ struct MpsSettings {
     InterfaceModel interface = InterfaceModel::Smoothed;       // mps.interface
     PressureSource pressure_source = PressureSource::Density;  // mps.pressure_source
     double density_weight = 0.01;  // mps.density_weight: gamma, the mixed source's density term
-    AntiClustering anti_clustering = AntiClustering::None;  // mps.anti_clustering
+    AntiClustering anti_clustering = AntiClustering::DynamicStabilization;  // mps.anti_clustering
     double stabilization_distance = 0.8;  // mps.stabilization_distance: (l0) for the repair
-    Shifting shifting = Shifting::None;   // mps.shifting
+    Shifting shifting = Shifting::Air;    // mps.shifting
     double shifting_coefficient = 2.0;    // mps.shifting_coefficient: A in D = A l0 |u| dt
 };
 

@@ -7,11 +7,15 @@ namespace {
 std::vector<Preset> make_presets() {
     std::vector<Preset> list;
 
-    const Settings dam_break;  // the defaults of settings.hpp
+    const Settings base;  // the defaults of settings.hpp (laminar)
+    // The dam break ships the mixing-length closure: with it the front is within 5 % of
+    // Martin & Moyce at L/20 (laminar: +10 %), docs/validation.md.
+    Settings dam_break = base;
+    dam_break.turbulence.model = TurbulenceModel::MixingLength;
     list.push_back({"dam-break",
                     "Dam break of Koshizuka & Oka (1996): a 0.146 x 0.292 m water column "
                     "(L x 2L) at the left wall of a 0.584 m tank, l0 = 7.3 mm (L/20), water "
-                    "only, kernel KF1, Courant-limited step, 1 s.",
+                    "only, kernel KF1, mixing-length turbulence, Courant-limited step, 1 s.",
                     dam_break});
 
     Settings fine = dam_break;
@@ -19,7 +23,7 @@ std::vector<Preset> make_presets() {
     list.push_back({"dam-break-fine",
                     "The dam break at l0 = 2.5 mm (about 6,800 water particles), 1 s.", fine});
 
-    Settings paper = dam_break;
+    Settings paper = base;
     paper.particle_spacing = 0.016;
     paper.time.dt = 0.003;
     paper.mps.radius_number_density = 1.6;
@@ -29,14 +33,19 @@ std::vector<Preset> make_presets() {
     paper.turbulence.model = TurbulenceModel::MixingLength;
     paper.time.end = 4.0;
     paper.output.gauges = {0.08, 0.20, 0.32, 0.44, 0.56};
+    // At re = 1.6 l0 and dt = 3 ms the default scheme fails within 0.1 s in every cell;
+    // the harmonic interface with shifting of both phases (and the default dynamic
+    // stabilization) keeps the mixing-length runs of KF1 and KF2 past 4 s (docs/study.md).
+    paper.mps.interface = InterfaceModel::Harmonic;
+    paper.mps.shifting = Shifting::All;
     list.push_back({"dam-break-paper",
                     "The study's own set-up: l0 = 16 mm, fixed dt = 3 ms, re = 1.6 l0 for "
                     "every operator, water and air, mixing-length turbulence, 4 s, gauges "
-                    "at 0.08 to 0.56 m. Coarse, as printed; with re = 1.6 l0 and dt = 3 ms the air "
-                    "clusters and every run here fails within 0.05 s (docs/study.md).",
+                    "at 0.08 to 0.56 m; harmonic interface, shifting of both phases (at this "
+                    "radius and step the default scheme fails within 0.1 s, docs/study.md).",
                     paper});
 
-    Settings air = dam_break;
+    Settings air = base;
     air.phases = PhaseSet::WaterAir;
     air.particle_spacing = 0.0073;
     list.push_back({"dam-break-air",
@@ -47,7 +56,7 @@ std::vector<Preset> make_presets() {
     // The dam break with wall-pressure measurements (Zhou et al. 1999, Buchner 2002,
     // Colagrossi & Landrini 2003): H = 0.6 m, a 2H column, a 5.366 H tank, the pressure
     // on the downstream wall at z = 0.16 m (Buchner's sensor P1); docs/validation.md.
-    Settings wall = dam_break;
+    Settings wall = base;
     wall.geometry.column_width = 1.2;
     wall.geometry.column_height = 0.6;
     wall.geometry.tank_length = 3.22;
@@ -65,7 +74,7 @@ std::vector<Preset> make_presets() {
                     "(Buchner 2002's P1), statistics every 1 ms.",
                     wall});
 
-    Settings still = dam_break;
+    Settings still = base;
     still.scenario = Scenario::Hydrostatic;
     still.geometry.column_height = 0.1;
     still.geometry.column_width = 0.2;

@@ -14,7 +14,9 @@ Run it alone on the machine if the wall times matter.
 import argparse, csv, os, subprocess, sys, time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-MPS_RUN = os.path.join(ROOT, "build", "bin", "mps-run")
+# MPS_RUN in the environment names another binary (e.g. a copy, so that a rebuild
+# during a long campaign does not change the runs under way).
+MPS_RUN = os.environ.get("MPS_RUN", os.path.join(ROOT, "build", "bin", "mps-run"))
 KERNELS = ["KF1", "KF2", "KF3", "KF4", "KF5", "KF6"]
 CLOSURES = ["none", "constant", "mixing-length"]
 COURANT = ["0.19", "0.2", "0.21"]

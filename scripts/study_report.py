@@ -6,10 +6,13 @@ prints the tables of docs/study.md (Markdown). Standard library only.
 
 1. The study's Table 3 at its own resolution (preset dam-break-paper: l0 = 16 mm,
    re = 1.6 l0, water and air, to 4 s), once with the paper's fixed dt = 3 ms, once
-   with the Courant-limited step, and once with the paper's dt at the usual radii.
+   with the Courant-limited step, once with the paper's dt at the usual radii, once with
+   the paper-faithful pressure update (Jacobi sweeps) and once with the engine's default
+   scheme instead of the preset's (smoothed interface, air-only shifting).
 2. The three closures on the two-phase dam break at L/20 (preset dam-break-air) to 1 s,
    each at C = 0.19, 0.2 and 0.21: how long each stays stable, the free-surface particle
-   count over time (the study's Fig. 3) and the front against Martin & Moyce.
+   count over time (the study's Fig. 3), the front against Martin & Moyce and against the
+   single-phase front of the same closure.
 Every cell of 1 is run at three nudged steps too: the stable duration is chaotic.
 """
 import argparse, csv, json, os, subprocess, sys, time
@@ -66,7 +69,13 @@ def main():
     runs = [("fixed dt = 2.9 / 3 / 3.1 ms (the paper's 3 ms)", "fixed", [], fixed),
             ("Courant-limited dt, C = 0.18 / 0.2 / 0.22", "courant", ["time.dt=null"], courant),
             ("fixed dt = 2.9 / 3 / 3.1 ms, usual radii (3.1 / 2.1 / 3.1 l0)",
-             "fixed-usual-radii", usual, fixed)]
+             "fixed-usual-radii", usual, fixed),
+            ("fixed dt = 2.9 / 3 / 3.1 ms, the paper-faithful pressure update "
+             "(solver.kind = jacobi-sweeps, 20 sweeps)", "fixed-jacobi",
+             ["solver.kind=jacobi-sweeps"], fixed),
+            ("fixed dt = 2.9 / 3 / 3.1 ms, the engine's default scheme (smoothed interface, "
+             "shifting of the air only)", "fixed-default-scheme",
+             ["mps.interface=smoothed", "mps.shifting=air"], fixed)]
     for title, name, sets, vary in runs:
         table, wall, count = study(os.path.join(args.out, name), sets, vary, args.reuse)
         print("### Stable duration (s), %s\n" % title)
@@ -129,6 +138,40 @@ def main():
                 counts.append(float(row["free_surface_count"]))
             cells.append("%.0f" % (sum(counts) / len(counts)) if counts else "-")
         print("| %.1f | %s |" % (t, " | ".join(cells)))
+    # The two-phase front against the single-phase front of the same closure (C = 0.2),
+    # over the stats rows before the single-phase front comes within 3 l0 of the far wall.
+    print("\nThe two-phase front against the single-phase front of the same closure (C = 0.2), "
+          "before the surge reaches the far wall:\n")
+    print("| closure | rows compared | mean abs difference | largest difference |")
+    print("|---|---|---|---|")
+    for c in CLOSURES:
+        d = os.path.join(args.out, "single-" + c)
+        if not (args.reuse and os.path.exists(os.path.join(d, "result.json"))):
+            subprocess.run([MPS_RUN, "dam-break", "--out", d, "--set", "turbulence.model=" + c,
+                            "--set", "time.end=1.0", "--set", "output.frame_interval=0"],
+                           check=True, stdout=subprocess.DEVNULL)
+        one = list(csv.DictReader(open(os.path.join(d, "stats.csv"))))
+        params = json.load(open(os.path.join(d, "params.json")))
+        wall = params["geometry"]["tank_length"] - 3 * params["particle_spacing"]
+        two = stats[(c, "0.2")]
+        diffs = []
+        for r in one:
+            t, x1 = float(r["t"]), float(r["front_x"])
+            if x1 >= wall:
+                break
+            if t <= 0:
+                continue
+            for a, b in zip(two, two[1:]):
+                ta, tb = float(a["t"]), float(b["t"])
+                if ta <= t <= tb:
+                    f = (t - ta) / (tb - ta) if tb > ta else 0
+                    x2 = float(a["front_x"]) + f * (float(b["front_x"]) - float(a["front_x"]))
+                    diffs.append((x2 - x1) / x1)
+                    break
+        if diffs:
+            print("| %s | %d | %.1f %% | %+.1f %% |" % (
+                c, len(diffs), 100 * sum(abs(v) for v in diffs) / len(diffs),
+                100 * max(diffs, key=abs)))
     print("\n| closure | C | stable until (s) | mean free-surface count | front mean abs error "
           "vs Martin & Moyce | steps | wall time (s) |")
     print("|---|---|---|---|---|---|---|")

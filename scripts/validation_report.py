@@ -131,9 +131,38 @@ def main():
         print("| %s | %.2f | %d | %d | %.1f %% | %+.1f %% | %.1f %% | %.1f |" % (
             name, 1000 * l0, sum(res["particles"].values()), n, 100 * e, 100 * mean_err(t),
             100 * es, res["wall_time_s"]))
+    # The settings that decide the front, each at L/20 and L/40 (the preset's other values).
+    print("\n## The front by setting (mean abs error against Martin & Moyce, no time shift)\n")
+    variants = [("laminar, no anti-clustering (the default before issue 11)",
+                 ["turbulence.model=laminar", "mps.anti_clustering=none"]),
+                ("laminar", ["turbulence.model=laminar"]),
+                ("mixing-length, no anti-clustering", ["mps.anti_clustering=none"]),
+                ("mixing-length, mixed source", ["mps.pressure_source=mixed"]),
+                ("mixing-length (the preset as shipped)", [])]
+    print("| setting | L/20 | L/40 |")
+    print("|---|---|---|")
+    for label, sets in variants:
+        cells = []
+        for l0 in (0.0073, 0.00365):
+            if not sets:
+                d = os.path.join(args.out, "dam-break-%g" % l0)
+            else:
+                d = os.path.join(args.out, "front-%g-%s" % (l0, "-".join(
+                    v.split("=")[1] for v in sets)))
+                run(d, "dam-break", ["particle_spacing=%g" % l0, "time.end=1.0",
+                                     "output.frame_interval=0"] + sets, args.reuse)
+            res = json.load(open(os.path.join(d, "result.json")))
+            if not res["stable"]:
+                cells.append("unstable at %.2f s" % res["stable_until"])
+                continue
+            e, _ = mean_abs_err(compare(load_stats(d), json.load(open(os.path.join(
+                d, "params.json")))))
+            cells.append("%.1f %%" % (100 * e))
+        print("| %s | %s |" % (label, " | ".join(cells)))
     print("\n## Hydrostatic tank\n")
-    print("| l0 (mm) | frames averaged | mean error of p (deeper than 3 l0) | max bin error |")
-    print("|---|---|---|---|")
+    print("| l0 (mm) | frames averaged | mean error of p (deeper than 3 l0) | max bin error |"
+          " kinetic energy at 1 s (J/m) | largest kinetic energy (J/m) |")
+    print("|---|---|---|---|---|---|")
     profiles = []
     for l0 in (0.005, 0.0025):
         d = os.path.join(args.out, "hydrostatic-%g" % l0)
@@ -142,7 +171,11 @@ def main():
         params = json.load(open(os.path.join(d, "params.json")))
         rows, frames, mean, worst = hydrostatic(d, params, 1.0)
         profiles.append((l0, rows))
-        print("| %.1f | %d | %+.2f %% | %.2f %% |" % (1000 * l0, frames, 100 * mean, 100 * worst))
+        stats = load_stats(d)
+        ke1 = next(r["kinetic_energy"] for r in stats if r["t"] >= 1.0 - 1e-9)
+        kemax = max(r["kinetic_energy"] for r in stats)
+        print("| %.1f | %d | %+.2f %% | %.2f %% | %.4f | %.4f |" % (
+            1000 * l0, frames, 100 * mean, 100 * worst, ke1, kemax))
     print("\nPressure profile at l0 = %.1f mm (bins of one l0 in z, time-averaged):\n" %
           (1000 * profiles[0][0]))
     print("| z (m) | p simulated (Pa) | rho g (H - z) (Pa) |")

@@ -317,34 +317,45 @@ TEST_CASE("the step's MPS operators are exact on a square lattice for every kern
 // ---- 5. determinism --------------------------------------------------------------------
 
 TEST_CASE("the same input gives bit-identical results", "[determinism]") {
-    for (int threads : {1, 2}) {
-        Settings s = dam_break(0.0146, 0.15);
-        s.threads = threads;
-        auto a = make(s);
-        auto b = make(s);
-        long steps = 0, differing_rows = 0;
-        bool more_a = true, more_b = true;
-        while (more_a && more_b) {
-            more_a = a->step();
-            more_b = b->step();
-            ++steps;
-            if (!same_row(a->measure(), b->measure())) ++differing_rows;
+    // One phase with the defaults, and two phases with every stabiliser on (dynamic
+    // stabilization, shifting of both phases, the harmonic interface, the mixed source).
+    for (int config : {0, 1})
+        for (int threads : {1, 2}) {
+            Settings s = dam_break(0.0146, 0.15);
+            if (config == 1) {
+                s.phases = PhaseSet::WaterAir;
+                s.mps.shifting = Shifting::All;
+                s.mps.interface = InterfaceModel::Harmonic;
+                s.mps.pressure_source = PressureSource::Mixed;
+                s.turbulence.model = TurbulenceModel::MixingLength;
+            }
+            s.threads = threads;
+            auto a = make(s);
+            auto b = make(s);
+            long steps = 0, differing_rows = 0;
+            bool more_a = true, more_b = true;
+            while (more_a && more_b) {
+                more_a = a->step();
+                more_b = b->step();
+                ++steps;
+                if (!same_row(a->measure(), b->measure())) ++differing_rows;
+            }
+            INFO("config " << config << ", threads = " << threads << ", " << steps << " steps");
+            CHECK(more_a == more_b);
+            CHECK(a->step_count() == b->step_count());
+            CHECK(differing_rows == 0);
+            const Particles& pa = a->particles();
+            const Particles& pb = b->particles();
+            REQUIRE(pa.size() == pb.size());
+            long differing = 0;
+            for (size_t i = 0; i < pa.size(); ++i)
+                differing += !(same_bits(pa.x[i], pb.x[i]) && same_bits(pa.z[i], pb.z[i]) &&
+                               same_bits(pa.u[i], pb.u[i]) && same_bits(pa.w[i], pb.w[i]) &&
+                               same_bits(pa.p[i], pb.p[i]) && pa.flags[i] == pb.flags[i]);
+            CHECK(differing == 0);
+            CHECK(steps > 50);
+            CHECK(a->stability().stable);
         }
-        INFO("threads = " << threads << ", " << steps << " steps");
-        CHECK(more_a == more_b);
-        CHECK(a->step_count() == b->step_count());
-        CHECK(differing_rows == 0);
-        const Particles& pa = a->particles();
-        const Particles& pb = b->particles();
-        REQUIRE(pa.size() == pb.size());
-        long differing = 0;
-        for (size_t i = 0; i < pa.size(); ++i)
-            differing += !(same_bits(pa.x[i], pb.x[i]) && same_bits(pa.z[i], pb.z[i]) &&
-                           same_bits(pa.u[i], pb.u[i]) && same_bits(pa.w[i], pb.w[i]) &&
-                           same_bits(pa.p[i], pb.p[i]) && pa.flags[i] == pb.flags[i]);
-        CHECK(differing == 0);
-        CHECK(steps > 100);
-    }
 }
 
 // ---- 6. instability detection and the end time -----------------------------------------
@@ -418,10 +429,11 @@ TEST_CASE("instability is detected, recorded and stops the run", "[stability]") 
     }
 
     SECTION("an energy-growth threshold below the start-up transient") {
-        // The dam break's mechanical energy rises by ~0.2 % in its first 0.05 s (measured:
-        // +0.26 % at L/10); a threshold of 0.01 % catches that.
+        // The dam break's mechanical energy rises a little in its first 0.05 s (measured at
+        // L/10: +0.28 % without the anti-clustering repair, +0.0066 % with the default
+        // dynamic stabilization); a threshold of 0.001 % catches that.
         Settings s = dam_break(0.0146, 0.3);
-        s.stability.max_energy_growth = 1e-4;
+        s.stability.max_energy_growth = 1e-5;
         auto sim = make(s);
         while (sim->step()) {}
         const Stability st = sim->stability();

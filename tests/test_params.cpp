@@ -112,9 +112,15 @@ TEST_CASE("every preset parses by name and passes validation", "[params]") {
 }
 
 TEST_CASE("presets hold the values they promise", "[params]") {
-    const Settings defaults;
+    // The dam break is the defaults of settings.hpp with the mixing-length closure
+    // (docs/validation.md: the front within 5 %); the other presets start from the defaults.
+    Settings defaults;
     const Settings& dam = find_preset("dam-break")->settings;
+    CHECK(dam.turbulence.model == TurbulenceModel::MixingLength);
+    CHECK_FALSE(same_settings(dam, defaults));
+    defaults.turbulence.model = TurbulenceModel::MixingLength;
     CHECK(same_settings(dam, defaults));
+    CHECK(find_preset("dam-break-air")->settings.turbulence.model == TurbulenceModel::Laminar);
     CHECK(dam.particle_spacing == 0.0073);
     CHECK(dam.geometry.column_width == 0.146);
     CHECK(dam.geometry.tank_length == 0.584);
@@ -132,6 +138,9 @@ TEST_CASE("presets hold the values they promise", "[params]") {
     CHECK(paper.turbulence.model == TurbulenceModel::MixingLength);
     CHECK(paper.time.end == 4.0);
     CHECK(paper.output.gauges == std::vector<double>{0.08, 0.20, 0.32, 0.44, 0.56});
+    CHECK(paper.mps.interface == InterfaceModel::Harmonic);
+    CHECK(paper.mps.shifting == Shifting::All);
+    CHECK(paper.mps.anti_clustering == AntiClustering::DynamicStabilization);
 
     const Settings& air = find_preset("dam-break-air")->settings;
     CHECK(air.phases == PhaseSet::WaterAir);
@@ -192,7 +201,7 @@ TEST_CASE("params override the preset they are applied over", "[params]") {
     SECTION("an empty object is the default preset") {
         const ParseResult r = parse_job("{}", kLimits);
         REQUIRE(r.ok());
-        CHECK(same_settings(r.settings, Settings{}));
+        CHECK(same_settings(r.settings, find_preset("dam-break")->settings));
     }
 }
 
