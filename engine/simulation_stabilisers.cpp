@@ -1,6 +1,7 @@
 // engine/simulation_stabilisers.cpp: the optional stages after the pressure correction
-// (engine layer), each chosen by name in settings.hpp and off by default unless
-// docs/validation.md says otherwise; docs/method.md section 7 has their formulas.
+// (engine layer), each chosen by name in settings.hpp (defaults: dynamic stabilization and
+// shifting of the air, chosen by measurement in docs/validation.md); docs/method.md
+// section 7 has their formulas.
 //
 // * anti_clustering (mps.anti_clustering), pairs closer than a distance repaired after
 //   the correction, so that the pressure's own clustering is undone in the same step:

@@ -4,6 +4,8 @@ counts with build/bin/mps-run and prints particle-steps per second, time per sim
 second, the share of each stage and the growth of the cost per step with N.
 
   scripts/benchmark.py [--end 0.2] [--threads 0] [--solver cg] [--out DIR]
+                       [--set key=value ...]   (e.g. the scheme before issue 11:
+                       --set turbulence.model=laminar --set mps.anti_clustering=none)
 """
 import argparse, json, math, os, subprocess, sys
 
@@ -20,14 +22,17 @@ def main():
     ap.add_argument("--solver", default="cg")
     ap.add_argument("--spacings", default="0.005,0.0025,0.00125")
     ap.add_argument("--out", default=os.path.join(ROOT, "out", "benchmark"))
+    ap.add_argument("--set", action="append", default=[])
     args = ap.parse_args()
+    tag = "".join("-" + s.split("=")[-1] for s in args.set)
     rows = []
     for l0 in [float(s) for s in args.spacings.split(",")]:
-        d = os.path.join(args.out, "l0-%g-%s-t%d" % (l0, args.solver, args.threads))
+        d = os.path.join(args.out, "l0-%g-%s-t%d%s" % (l0, args.solver, args.threads, tag))
         subprocess.run([MPS_RUN, "dam-break", "--out", d, "--set", "particle_spacing=%g" % l0,
                         "--set", "time.end=%g" % args.end, "--set", "output.frame_interval=0",
                         "--set", "threads=%d" % args.threads, "--set",
-                        "solver.kind=%s" % args.solver], check=True, stdout=subprocess.DEVNULL)
+                        "solver.kind=%s" % args.solver] + sum((["--set", s] for s in args.set), []),
+                       check=True, stdout=subprocess.DEVNULL)
         r = json.load(open(os.path.join(d, "result.json")))
         iters = []
         with open(os.path.join(d, "stats.csv")) as f:

@@ -144,6 +144,9 @@ test("submits a small job through the form and opens it", async () => {
   await page.fill("#f-l0", String(SMALL_PARAMS.particle_spacing));
   await page.fill("#f-end", String(SMALL_PARAMS.time.end));
   await page.selectOption("#f-kernel", "KF2");
+  // The preset's closure is the mixing length; this job is laminar (no eddy viscosity).
+  assert.equal(await page.inputValue("#f-model"), "mixing-length");
+  await page.selectOption("#f-model", "laminar");
   await page.click("#f-submit");
   await page.waitForURL(/\?job=[0-9a-f]+/, { timeout: 10000 });
   const id = new URL(page.url()).searchParams.get("job");
