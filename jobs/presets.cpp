@@ -33,7 +33,7 @@ std::vector<Preset> make_presets() {
     paper.turbulence.model = TurbulenceModel::MixingLength;
     paper.time.end = 4.0;
     paper.output.gauges = {0.08, 0.20, 0.32, 0.44, 0.56};
-    // At re = 1.6 l0 and dt = 3 ms the default scheme fails within 0.1 s in every cell;
+    // At re = 1.6 l0 and dt = 3 ms the default scheme fails within 0.3 s in every cell;
     // the harmonic interface with shifting of both phases (and the default dynamic
     // stabilization) keeps the mixing-length runs of KF1 and KF2 past 4 s (docs/study.md).
     paper.mps.interface = InterfaceModel::Harmonic;
@@ -42,7 +42,7 @@ std::vector<Preset> make_presets() {
                     "The study's own set-up: l0 = 16 mm, fixed dt = 3 ms, re = 1.6 l0 for "
                     "every operator, water and air, mixing-length turbulence, 4 s, gauges "
                     "at 0.08 to 0.56 m; harmonic interface, shifting of both phases (at this "
-                    "radius and step the default scheme fails within 0.1 s, docs/study.md).",
+                    "radius and step the default scheme fails within 0.3 s, docs/study.md).",
                     paper});
 
     Settings air = base;
