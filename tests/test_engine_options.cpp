@@ -257,3 +257,31 @@ TEST_CASE("interface models and the mixed source: one phase agrees, still water 
     CHECK(sum1 / late == Approx(rho_g * 0.05).epsilon(0.06));
     CHECK(max_ke < 0.03);  // measured 0.020 J/m (0.3 to 0.6 s)
 }
+
+TEST_CASE("the default stabilisers keep the two-phase dam break alive where the bare scheme fails",
+          "[options][two-phase]") {
+    // dam-break-air at L/20, KF3, inviscid: one of the cells that failed before issue 11.
+    // Measured to 1.2 s: without the stabilisers the mechanical energy grows 257 % by
+    // 0.97 s (air clustering flings water out); with the defaults (dynamic stabilization,
+    // shifting of the air) the run is stable to 4 s (docs/study.md, 54 of 54 runs).
+    Settings s = dam_break(0.0073, 1.2);
+    s.phases = PhaseSet::WaterAir;
+    s.mps.kernel = "KF3";
+    s.turbulence.model = TurbulenceModel::None;
+    auto run = [](const Settings& settings) {
+        auto sim = make(settings);
+        while (sim->step()) {}
+        return sim->stability();
+    };
+    const Stability with = run(s);
+    INFO("defaults: stable " << with.stable << " until " << with.stable_until << " '" << with.reason
+                             << "'");
+    CHECK(with.stable);
+    s.mps.anti_clustering = AntiClustering::None;
+    s.mps.shifting = Shifting::None;
+    const Stability without = run(s);
+    INFO("no stabilisers: stable " << without.stable << " until " << without.stable_until << " '"
+                                   << without.reason << "'");
+    CHECK_FALSE(without.stable);
+    CHECK(without.stable_until > 0.5);  // it fails late, in the breaking flow
+}
