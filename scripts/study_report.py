@@ -17,6 +17,8 @@ Every cell of 1 is run at three nudged steps too: the stable duration is chaotic
 """
 import argparse, csv, json, os, subprocess, sys, time
 
+from validation_report import front_at, load_stats
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MPS_RUN = os.path.join(ROOT, "build", "bin", "mps-run")
 PAPER = os.path.join(ROOT, "web", "data", "paper_table3_stable_duration.csv")
@@ -150,24 +152,17 @@ def main():
             subprocess.run([MPS_RUN, "dam-break", "--out", d, "--set", "turbulence.model=" + c,
                             "--set", "time.end=1.0", "--set", "output.frame_interval=0"],
                            check=True, stdout=subprocess.DEVNULL)
-        one = list(csv.DictReader(open(os.path.join(d, "stats.csv"))))
+        one = load_stats(d)
         params = json.load(open(os.path.join(d, "params.json")))
         wall = params["geometry"]["tank_length"] - 3 * params["particle_spacing"]
-        two = stats[(c, "0.2")]
+        two = [{k: float(v) for k, v in r.items()} for r in stats[(c, "0.2")]]
         diffs = []
         for r in one:
-            t, x1 = float(r["t"]), float(r["front_x"])
-            if x1 >= wall:
+            if r["front_x"] >= wall:
                 break
-            if t <= 0:
-                continue
-            for a, b in zip(two, two[1:]):
-                ta, tb = float(a["t"]), float(b["t"])
-                if ta <= t <= tb:
-                    f = (t - ta) / (tb - ta) if tb > ta else 0
-                    x2 = float(a["front_x"]) + f * (float(b["front_x"]) - float(a["front_x"]))
-                    diffs.append((x2 - x1) / x1)
-                    break
+            x2 = front_at(two, r["t"]) if r["t"] > 0 else None
+            if x2 is not None:
+                diffs.append((x2 - r["front_x"]) / r["front_x"])
         if diffs:
             print("| %s | %d | %.1f %% | %+.1f %% |" % (
                 c, len(diffs), 100 * sum(abs(v) for v in diffs) / len(diffs),
