@@ -25,6 +25,7 @@
 #include "jobs/params.hpp"
 #include "jobs/runner.hpp"
 #include "jobs/study.hpp"
+#include "jobs/thread_policy.hpp"
 
 namespace fs = std::filesystem;
 using namespace mps;
@@ -329,6 +330,7 @@ int run_study(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    mps::jobs::ensure_passive_openmp_wait(argv);
     if (argc >= 2 && std::strcmp(argv[1], "study") == 0) return run_study(argc, argv);
     return run_one(argc, argv);
 }

@@ -115,7 +115,7 @@ struct Settings {
     double particle_spacing = 0.0073;        // particle_spacing: l0 (m)
     PhaseSet phases = PhaseSet::Water;       // phases: "water" | "water-air"
     int dimension = 2;                       // dimension: only 2 for now
-    int threads = 0;                         // threads: 0 uses every core
+    int threads = 0;                         // threads: 0 automatic (a thread per 4,000 particles, up to every core)
     GeometrySettings geometry;
     FluidSettings fluid;
     TurbulenceSettings turbulence;

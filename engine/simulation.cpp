@@ -42,10 +42,12 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
         if (errors) errors->push_back({"kernel", "unknown kernel '" + s.mps.kernel + "'"});
         return false;
     }
-    threads = s.threads > 0 ? s.threads : std::max(1, omp_get_num_procs());
-    // Below a few thousand particles a step's loops are too short to pay for the threads'
-    // synchronisation (measured: docs/performance.md).
-    if (P.size() < 3000) threads = 1;
+    // A positive threads is honoured at every size. threads = 0 (automatic): a thread per
+    // kAutoParticlesPerThread particles, up to every core the process may use; below that a
+    // second thread's barriers cost more than it computes (measured: docs/performance.md).
+    threads = s.threads > 0 ? s.threads
+                            : std::clamp(static_cast<int>(P.size() / kAutoParticlesPerThread), 1,
+                                         std::max(1, omp_get_num_procs()));
     d = s.dimension;
     l0 = s.particle_spacing;
     re_n = s.mps.radius_number_density * l0;

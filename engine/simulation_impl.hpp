@@ -56,6 +56,7 @@ struct Simulation::Impl {
     // fraction of it above which a low-density particle counts as surface.
     double m_flat = 0;
     static constexpr double kAsymmetry = 0.2;
+    static constexpr std::size_t kAutoParticlesPerThread = 4000;  // threads = 0 (see init)
     YoungLaplaceJump young_laplace;  // the surface tension's geometry
 
     NeighborGrid grid;

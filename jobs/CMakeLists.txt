@@ -21,6 +21,7 @@ add_library(mps_jobs STATIC
   stats_stream.cpp
   tar.cpp
   archive.cpp
+  thread_policy.cpp
 )
 target_include_directories(mps_jobs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(mps_jobs PUBLIC mps_engine Threads::Threads

@@ -26,6 +26,7 @@
 #include "jobs/queue.hpp"
 #include "jobs/storage.hpp"
 #include "jobs/store.hpp"
+#include "jobs/thread_policy.hpp"
 #include "server/http_server.hpp"
 
 #ifndef MPS_VERSION
@@ -86,6 +87,7 @@ int raise_file_limit() {
 }  // namespace
 
 int main(int argc, char** argv) {
+    mps::jobs::ensure_passive_openmp_wait(argv);
     mps::server::ServerConfig config;
     config.version = MPS_VERSION;
     config.limits.max_particles = 200000;

@@ -7,6 +7,8 @@
 #include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -60,75 +62,107 @@ public:
         const double* val = a.val.data();
         const double tol = settings_.tolerance;
         const int max_it = settings_.max_iterations;
-        double bb = 0, rz = 0, rr = 0;
-        double pq = 0, rz_new = 0, rr_new = 0;  // shared: reduced inside the region
+        // Each thread owns the same block of rows in every loop, so a loop that reads only
+        // its own rows' values needs no barrier before it; the dot products are summed from
+        // per-thread partials in thread order (bit-identical from run to run). A CG
+        // iteration has five barriers: after q = A p, after the update of r, after the
+        // coarse solve, after z, after p (docs/performance.md, "Shared cores").
+        const int threads = threads_;
+        partial_.assign(static_cast<size_t>(threads) * kStride, 0.0);
+        double* part = partial_.data();
+        double bb = 0, rr = 0;
         int it = 0;
         bool bad_diagonal = false;
-        // Fewer than a few thousand unknowns: one thread beats the barriers' cost.
-        const int threads = n >= 4000 ? threads_ : 1;
 #pragma omp parallel num_threads(threads)
         {
+            const int nt = omp_get_num_threads(), tid = omp_get_thread_num();
+            const int lo = static_cast<int>(static_cast<long>(n) * tid / nt);
+            const int hi = static_cast<int>(static_cast<long>(n) * (tid + 1) / nt);
+            double* mine = part + static_cast<size_t>(tid) * kStride;
+            auto total = [&](int slot) {
+                double t = 0;
+                for (int k = 0; k < nt; ++k) t += part[static_cast<size_t>(k) * kStride + slot];
+                return t;
+            };
             // r = b - A x.
-#pragma omp for schedule(static) reduction(+ : bb, rr) reduction(|| : bad_diagonal)
-            for (int i = 0; i < n; ++i) {
+            double l_bb = 0, l_rr = 0, l_bad = 0;
+            for (int i = lo; i < hi; ++i) {
                 double ax = 0, d = 0;
                 for (int k = rs[i]; k < rs[i + 1]; ++k) {
                     ax += val[k] * x[col[k]];
                     if (col[k] == i) d = val[k];
                 }
-                bad_diagonal = bad_diagonal || !(d > 0);
+                if (!(d > 0)) l_bad = 1;
                 inv_diag_[i] = d > 0 ? 1.0 / d : 1.0;
                 r_[i] = b[i] - ax;
-                bb += b[i] * b[i];
-                rr += r_[i] * r_[i];
+                l_bb += b[i] * b[i];
+                l_rr += r_[i] * r_[i];
             }
+            mine[0] = l_bb;
+            mine[1] = l_rr;
+            mine[2] = l_bad;
+#pragma omp barrier
+            const double my_bb = total(0);
+            double my_rr = total(1);
+            const bool bad = total(2) > 0;
             // z = M^-1 r, p = z.
 #pragma omp single
             coarse_correction(two_level);
-#pragma omp for schedule(static) reduction(+ : rz)
-            for (int i = 0; i < n; ++i) {
+            double l_rz = 0;
+            for (int i = lo; i < hi; ++i) {
                 z_[i] = inv_diag_[i] * r_[i] + (two_level ? ec_[agg_[i]] : 0.0);
                 p_[i] = z_[i];
-                rz += r_[i] * z_[i];
+                l_rz += r_[i] * z_[i];
             }
-            const double target2 = tol * tol * (bb > 0 ? bb : 1.0);
-            while (rr > target2 && it < max_it && std::isfinite(rr) && !bad_diagonal) {
-#pragma omp single
-                {
-                    pq = 0;
-                    rz_new = 0;
-                    rr_new = 0;
+            mine[3] = l_rz;
+#pragma omp barrier
+            double rz = total(3);
+            const double target2 = tol * tol * (my_bb > 0 ? my_bb : 1.0);
+            int my_it = 0;
+            int slot = 0;  // alternates between two sets of slots: no reuse race
+            while (my_rr > target2 && my_it < max_it && std::isfinite(my_rr) && !bad) {
+                const int s0 = 4 + 3 * slot;
+                slot ^= 1;
+                double l_pq = 0;
+                for (int i = lo; i < hi; ++i) {
+                    double sum = 0;
+                    for (int k = rs[i]; k < rs[i + 1]; ++k) sum += val[k] * p_[col[k]];
+                    q_[i] = sum;
+                    l_pq += p_[i] * sum;
                 }
-#pragma omp for schedule(static) reduction(+ : pq)
-                for (int i = 0; i < n; ++i) {
-                    double s = 0;
-                    for (int k = rs[i]; k < rs[i + 1]; ++k) s += val[k] * p_[col[k]];
-                    q_[i] = s;
-                    pq += p_[i] * s;
-                }
-                const double alpha = rz / pq;
-#pragma omp for schedule(static) reduction(+ : rr_new)
-                for (int i = 0; i < n; ++i) {
+                mine[s0] = l_pq;
+#pragma omp barrier
+                const double alpha = rz / total(s0);
+                double l_rr_new = 0;
+                for (int i = lo; i < hi; ++i) {
                     x[i] += alpha * p_[i];
                     r_[i] -= alpha * q_[i];
-                    rr_new += r_[i] * r_[i];
+                    l_rr_new += r_[i] * r_[i];
                 }
+                mine[s0 + 1] = l_rr_new;
+#pragma omp barrier
 #pragma omp single
                 coarse_correction(two_level);
-#pragma omp for schedule(static) reduction(+ : rz_new)
-                for (int i = 0; i < n; ++i) {
+                double l_rz_new = 0;
+                for (int i = lo; i < hi; ++i) {
                     z_[i] = inv_diag_[i] * r_[i] + (two_level ? ec_[agg_[i]] : 0.0);
-                    rz_new += r_[i] * z_[i];
+                    l_rz_new += r_[i] * z_[i];
                 }
+                mine[s0 + 2] = l_rz_new;
+#pragma omp barrier
+                const double rz_new = total(s0 + 2);
                 const double beta = rz_new / rz;
-#pragma omp for schedule(static)
-                for (int i = 0; i < n; ++i) p_[i] = z_[i] + beta * p_[i];
-#pragma omp single
-                {
-                    rz = rz_new;
-                    rr = rr_new;
-                    ++it;
-                }
+                for (int i = lo; i < hi; ++i) p_[i] = z_[i] + beta * p_[i];
+                rz = rz_new;
+                my_rr = total(s0 + 1);
+                ++my_it;
+#pragma omp barrier
+            }
+            if (tid == 0) {
+                bb = my_bb;
+                rr = my_rr;
+                it = my_it;
+                bad_diagonal = bad;
             }
         }
         rep.iterations = it;
@@ -145,6 +179,7 @@ public:
 
 private:
     static constexpr int kCoarseMin = 500;
+    static constexpr int kStride = 16;  // doubles per thread's partial sums (own cache lines)
 
     // Aggregates: a node whose neighbours are all still free takes them all; nodes left
     // over join a neighbouring aggregate (or stand alone). Then A_c = P^T A P.
@@ -225,7 +260,7 @@ private:
 
     SolverSettings settings_;
     int threads_;
-    std::vector<double> inv_diag_, r_, z_, p_, q_;
+    std::vector<double> inv_diag_, r_, z_, p_, q_, partial_;
     std::vector<int> agg_, member_start_, members_, marker_, c_start_, c_index_;
     std::vector<double> acc_, c_value_;
     Eigen::SimplicialLLT<ColMatrix> coarse_llt_;

@@ -1,0 +1,19 @@
+// jobs/thread_policy.hpp: how the processes that run simulations (mps-run, mps-server)
+// set up OpenMP before any parallel region (jobs layer: process set-up, no numerics).
+//
+// OpenMP threads of libgomp spin at a barrier for a while before they sleep. Alone on the
+// machine that saves a wake-up per barrier; beside another busy process the spinning threads
+// take the cores the running threads need, and a run slows down 5 to 50 times instead of
+// about 2 (docs/performance.md, "Shared cores"). libgomp reads its wait policy from the
+// environment once, when the library is loaded, before main() runs: so the program sets
+// OMP_WAIT_POLICY=passive (threads sleep at once) and re-executes itself, unless the user
+// set OMP_WAIT_POLICY or GOMP_SPINCOUNT, whose choice is kept.
+#pragma once
+
+namespace mps::jobs {
+
+// Returns only if the policy is already in place (or the re-exec failed, in which case the
+// program goes on with libgomp's default and says so on stderr). argv as main's.
+void ensure_passive_openmp_wait(char** argv);
+
+}  // namespace mps::jobs
