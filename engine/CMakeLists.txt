@@ -11,6 +11,7 @@ add_library(mps_engine STATIC
   surface/young_laplace.cpp
   pressure/pressure_solver.cpp
   pressure/jacobi_sweeps.cpp
+  pressure/jacobi_cg2.cpp
 )
 target_include_directories(mps_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(mps_engine PRIVATE ${CHOLMOD_INCLUDE_DIR})

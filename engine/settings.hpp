@@ -26,6 +26,9 @@ enum class PressureSource { Density, Mixed };
 enum class AntiClustering { None, Collision, DynamicStabilization };
 // Which fluid particles are shifted towards a uniform spacing each step.
 enum class Shifting { None, Air, All };
+// The viscous term's time integration: explicit sub-steps (the study's), backward Euler,
+// or auto: implicit under an eddy-viscosity closure, explicit otherwise.
+enum class ViscousScheme { Auto, Explicit, Implicit };
 
 struct GeometrySettings {
     double column_width = 0.146;   // geometry.column_width: water column width L (m)
@@ -87,7 +90,8 @@ struct TimeSettings {
     double courant = 0.2;            // time.courant: C = u_max dt / l0
     double viscous_number = 0.1;     // time.viscous_number: nu_max dt / l0^2 limit
     double acceleration_number = 0;  // time.acceleration_number: c, dt <= c sqrt(l0/|a|); 0 off
-    std::optional<double> dt_max;    // time.dt_max: cap on the adaptive step (s)
+    ViscousScheme viscous_scheme = ViscousScheme::Auto;  // time.viscous_scheme
+    std::optional<double> dt_max;  // time.dt_max: cap on the adaptive step (s)
 };
 
 struct StabilitySettings {
@@ -115,7 +119,7 @@ struct Settings {
     double particle_spacing = 0.0073;        // particle_spacing: l0 (m)
     PhaseSet phases = PhaseSet::Water;       // phases: "water" | "water-air"
     int dimension = 2;                       // dimension: only 2 for now
-    int threads = 0;                         // threads: 0 automatic (a thread per 4,000 particles, up to every core)
+    int threads = 0;  // threads: 0 automatic (a thread per 4,000 particles, up to every core)
     GeometrySettings geometry;
     FluidSettings fluid;
     TurbulenceSettings turbulence;

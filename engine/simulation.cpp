@@ -102,6 +102,19 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
     harmonic = s.mps.interface == InterfaceModel::Harmonic;
     escape_ceiling = 3.0 * s.geometry.tank_height + 10 * l0;
     solver = make_pressure_solver(s.solver, threads);
+    // time.viscous_scheme = auto: implicit under an eddy viscosity, whose explicit limit
+    // would need up to 30 sub-steps; laminar water's explicit term costs less than a solve
+    // (measured: docs/performance.md).
+    {
+        const TurbulenceModel m = s.turbulence.model;
+        const bool eddy = m == TurbulenceModel::Constant || m == TurbulenceModel::MixingLength ||
+                          m == TurbulenceModel::Smagorinsky;
+        implicit_viscous = s.time.viscous_scheme == ViscousScheme::Implicit ||
+                           (s.time.viscous_scheme == ViscousScheme::Auto && eddy);
+    }
+    if (implicit_viscous)
+        viscous_solver =
+            std::make_unique<JacobiCg2>(kViscousTolerance, kViscousMaxIterations, threads);
     // The initial state's number density and free surface, for the t = 0 statistics, and
     // the surface's length for its energy.
     refresh_neighbours();
@@ -137,7 +150,7 @@ double Simulation::Impl::choose_time_step() {
     for (long i = 0; i < n; ++i) {
         if (!is_fluid(P.kind[i]) || !active[i]) continue;
         umax = std::max(umax, std::hypot(P.u[i], P.w[i]));
-        if (s.turbulence.model != TurbulenceModel::None)
+        if (s.turbulence.model != TurbulenceModel::None && !implicit_viscous)
             numax = std::max(numax, P.nu[i] + P.nu_t[i]);
     }
     const double remaining = s.time.end - t;

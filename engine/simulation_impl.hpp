@@ -13,6 +13,7 @@
 #include "engine/kernels/kernels.hpp"
 #include "engine/neighbors/neighbor_grid.hpp"
 #include "engine/operators.hpp"
+#include "engine/pressure/jacobi_cg2.hpp"
 #include "engine/pressure/pressure_solver.hpp"
 #include "engine/simulation.hpp"
 #include "engine/surface/young_laplace.hpp"
@@ -57,6 +58,8 @@ struct Simulation::Impl {
     double m_flat = 0;
     static constexpr double kAsymmetry = 0.2;
     static constexpr std::size_t kAutoParticlesPerThread = 4000;  // threads = 0 (see init)
+    static constexpr double kViscousTolerance = 1e-8;             // implicit viscosity: |r| / |u^n|
+    static constexpr int kViscousMaxIterations = 500;
     YoungLaplaceJump young_laplace;  // the surface tension's geometry
 
     NeighborGrid grid;
@@ -81,6 +84,14 @@ struct Simulation::Impl {
     std::vector<double> b, xsol;
     std::unique_ptr<PressureSolver> solver;
     SolveReport last_solve;
+    // time.viscous_scheme = implicit: the viscous system, its rows and its solver.
+    bool implicit_viscous = false;  // resolved from time.viscous_scheme in init()
+    std::vector<int> viscous_row;
+    CsrMatrix Av;
+    std::vector<double> bv, xv;
+    std::vector<double> bw, xw;
+    std::unique_ptr<JacobiCg2> viscous_solver;
+    long viscous_iterations = 0;  // CG iterations of the viscous solves, the whole run
 
     double t = 0, dt_last = 0;
     long steps = 0;
@@ -131,6 +142,14 @@ struct Simulation::Impl {
     void water_depth_columns();
     void surface_tension();
     void predict(double dt);
+    bool implicit_viscosity(double dt);
+    // nu_ij of the velocity Laplacian (docs/method.md section 6), nui = nu_i + nu_t,i.
+    double nu_pair(int i, int j, double nui) const {
+        if (!is_fluid(P.kind[j])) return nui;  // a wall at rest takes i's own value
+        const double nuj = P.nu[j] + P.nu_t[j];
+        return P.kind[j] == P.kind[i] ? 0.5 * (nui + nuj)
+                                      : (nui + nuj > 0 ? 2 * nui * nuj / (nui + nuj) : 0);
+    }
     void collide(double dt);
     void number_density();
     void assemble(double dt);

@@ -80,7 +80,8 @@ void Simulation::Impl::predict(double dt) {
     // fixed dt beyond it (the paper's 3 ms under a large eddy viscosity) is split into
     // that many viscous sub-steps, the pressure step keeping dt.
     int sub = 1;
-    if (viscous) {
+    const bool implicit = viscous && implicit_viscous;
+    if (viscous && !implicit) {
         double numax = 0;
 #pragma omp parallel for reduction(max : numax) schedule(static) num_threads(threads)
         for (long i = 0; i < n; ++i)
@@ -89,31 +90,39 @@ void Simulation::Impl::predict(double dt) {
         sub = std::clamp(static_cast<int>(std::ceil(ratio * (1 - 1e-9))), 1, kMaxViscousSubsteps);
     }
     max_substeps = std::max(max_substeps, sub);
-    const double h = dt / sub;
     // u_star holds the velocity being advanced; u_tmp the next sub-step's.
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         u_star[i] = u_start[i] = P.u[i];
         w_star[i] = w_start[i] = P.w[i];
     }
-    for (int k = 0; k < sub && viscous; ++k) {
+    // Implicit: one solve; should it not converge (not seen), the explicit sub-steps.
+    bool explicit_steps = viscous;
+    if (implicit) {
+        explicit_steps = !implicit_viscosity(dt);
+        if (explicit_steps) {
+            double numax = 0;
+            for (long i = 0; i < n; ++i)
+                if (is_fluid(P.kind[i]) && active[i]) numax = std::max(numax, P.nu[i] + P.nu_t[i]);
+            const double ratio = numax * dt / (s.time.viscous_number * l0 * l0);
+            sub =
+                std::clamp(static_cast<int>(std::ceil(ratio * (1 - 1e-9))), 1, kMaxViscousSubsteps);
+            max_substeps = std::max(max_substeps, sub);
+        }
+    }
+    const double hs = dt / sub;
+    for (int k = 0; k < sub && explicit_steps; ++k) {
 #pragma omp parallel for schedule(static) num_threads(threads)
         for (long i = 0; i < n; ++i) {
             u_tmp[i] = u_star[i];
             w_tmp[i] = w_star[i];
             if (!is_fluid(P.kind[i]) || !active[i]) continue;
             const double nui = P.nu[i] + P.nu_t[i];
-            auto nu_pair = [&](int j) {
-                if (!is_fluid(P.kind[j])) return nui;  // a wall at rest takes i's own value
-                const double nuj = P.nu[j] + P.nu_t[j];
-                return P.kind[j] == P.kind[i] ? 0.5 * (nui + nuj)
-                                              : (nui + nuj > 0 ? 2 * nui * nuj / (nui + nuj) : 0);
-            };
             const std::array<double, 2> l = laplacian_sums2(
-                lap, i, nu_pair, [&](int j) { return u_star[j]; },
+                lap, i, [&](int j) { return nu_pair(i, j, nui); }, [&](int j) { return u_star[j]; },
                 [&](int j) { return w_star[j]; });
-            u_tmp[i] += h * lap_coef * l[0];
-            w_tmp[i] += h * lap_coef * l[1];
+            u_tmp[i] += hs * lap_coef * l[0];
+            w_tmp[i] += hs * lap_coef * l[1];
         }
         std::swap(u_star, u_tmp);
         std::swap(w_star, w_tmp);
@@ -126,6 +135,87 @@ void Simulation::Impl::predict(double dt) {
         P.x[i] += dt * P.u[i];
         P.z[i] += dt * P.w[i];
     }
+}
+
+// Step 1, implicit viscosity (time.viscous_scheme = implicit): backward Euler,
+//     u_i - h sum_j nu_ij (u_j - u_i) w_ij = u_i^n,     h = dt 2d / (lambda n0),
+// the same pairwise viscosity and Laplacian as the explicit form; a wall or dummy
+// neighbour (at rest, u_j = 0) adds h nu_i w_ij to the diagonal. One row per active fluid
+// particle; the matrix is symmetric (nu_ij and w_ij are) and diagonally dominant, so
+// Jacobi-CG warm-started from u^n solves it for u and for w in a few iterations, and the
+// step needs no viscous limit (docs/method.md section 6). False if a solve failed.
+bool Simulation::Impl::implicit_viscosity(double dt) {
+    const int n = static_cast<int>(P.size());
+    viscous_row.resize(n);
+    int m = 0;
+    for (int i = 0; i < n; ++i) viscous_row[i] = is_fluid(P.kind[i]) && active[i] ? m++ : -1;
+    const std::vector<int>& nb = grid.index();
+    const double re2 = re_l * re_l;
+    Av.rows = m;
+    Av.row_start.assign(m + 1, 0);
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (int i = 0; i < n; ++i) {
+        if (viscous_row[i] < 0) continue;
+        int count = 1;
+        for (int k = grid.begin(i); k < grid.end(i); ++k) {
+            const int j = nb[k];
+            if (j == i || viscous_row[j] < 0) continue;
+            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
+            if (dx * dx + dz * dz < re2) ++count;
+        }
+        Av.row_start[viscous_row[i] + 1] = count;
+    }
+    for (int r = 0; r < m; ++r) Av.row_start[r + 1] += Av.row_start[r];
+    Av.col.resize(Av.row_start[m]);
+    Av.val.resize(Av.row_start[m]);
+    bv.resize(m);
+    xv.resize(m);
+    const double h = dt * lap_coef;
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (int i = 0; i < n; ++i) {
+        const int row = viscous_row[i];
+        if (row < 0) continue;
+        const double nui = P.nu[i] + P.nu_t[i];
+        int slot = Av.row_start[row];
+        int diag = -1;
+        double sum = 0;
+        for (int k = grid.begin(i); k < grid.end(i); ++k) {
+            const int j = nb[k];
+            if (j == i || !active[j]) continue;
+            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
+            const double r2 = dx * dx + dz * dz;
+            if (r2 >= re2) continue;
+            if (diag < 0 && j > i) diag = slot++;
+            const double a = h * nu_pair(i, j, nui) * kernel->w(std::sqrt(r2), re_l);
+            sum += a;
+            if (viscous_row[j] >= 0) {
+                Av.col[slot] = viscous_row[j];
+                Av.val[slot] = -a;
+                ++slot;
+            }
+        }
+        if (diag < 0) diag = slot++;
+        Av.col[diag] = row;
+        Av.val[diag] = 1.0 + sum;
+    }
+    bw.resize(m);
+    xw.resize(m);
+    for (int i = 0; i < n; ++i) {
+        const int row = viscous_row[i];
+        if (row < 0) continue;
+        bv[row] = xv[row] = P.u[i];
+        bw[row] = xw[row] = P.w[i];
+    }
+    const SolveReport r = viscous_solver->solve(Av, {&bv, &bw}, {&xv, &xw});
+    viscous_iterations += r.iterations;
+    if (!r.ok) return false;
+    for (int i = 0; i < n; ++i) {
+        const int row = viscous_row[i];
+        if (row < 0) continue;
+        u_star[i] = xv[row];
+        w_star[i] = xw[row];
+    }
+    return true;
 }
 
 // Step 2: pairs of particles closer than collision_distance * l0 that approach each other

@@ -190,6 +190,11 @@ constexpr std::array<Name<Shifting>, 3> kShifting{{
     {Shifting::Air, "air"},
     {Shifting::All, "all"},
 }};
+constexpr std::array<Name<ViscousScheme>, 3> kViscousSchemes{{
+    {ViscousScheme::Auto, "auto"},
+    {ViscousScheme::Explicit, "explicit"},
+    {ViscousScheme::Implicit, "implicit"},
+}};
 
 // Each table lists every enumerator in declaration order, up to the last one declared
 // today; an enumerator inserted in settings.hpp breaks this until it is named here (one
@@ -208,6 +213,7 @@ static_assert(complete(kInterfaceModels, InterfaceModel::Harmonic));
 static_assert(complete(kPressureSources, PressureSource::Mixed));
 static_assert(complete(kAntiClustering, AntiClustering::DynamicStabilization));
 static_assert(complete(kShifting, Shifting::All));
+static_assert(complete(kViscousSchemes, ViscousScheme::Implicit));
 
 template <class E, std::size_t N>
 std::vector<std::string> texts(const std::array<Name<E>, N>& names) {
@@ -515,6 +521,7 @@ const std::vector<Field>& fields() {
         number("time.courant", MEMBER(time.courant)),
         number("time.viscous_number", MEMBER(time.viscous_number)),
         number("time.acceleration_number", MEMBER(time.acceleration_number)),
+        enumeration("time.viscous_scheme", kViscousSchemes, MEMBER(time.viscous_scheme)),
         number_or_null("time.dt_max", MEMBER(time.dt_max)),
 
         number("stability.max_escaped_fraction", MEMBER(stability.max_escaped_fraction)),

@@ -38,11 +38,14 @@ std::vector<Preset> make_presets() {
     // stabilization) keeps the mixing-length runs of KF1 and KF2 past 4 s (docs/study.md).
     paper.mps.interface = InterfaceModel::Harmonic;
     paper.mps.shifting = Shifting::All;
+    // The study integrates the viscous term explicitly (sub-steps under its fixed 3 ms).
+    paper.time.viscous_scheme = ViscousScheme::Explicit;
     list.push_back({"dam-break-paper",
                     "The study's own set-up: l0 = 16 mm, fixed dt = 3 ms, re = 1.6 l0 for "
                     "every operator, water and air, mixing-length turbulence, 4 s, gauges "
                     "at 0.08 to 0.56 m; harmonic interface, shifting of both phases (at this "
-                    "radius and step the default scheme fails within 0.3 s, docs/study.md).",
+                    "radius and step the default scheme fails within 0.3 s, docs/study.md); "
+                    "the viscous term explicit, as the study's.",
                     paper});
 
     Settings air = base;

@@ -141,6 +141,7 @@ TEST_CASE("presets hold the values they promise", "[params]") {
     CHECK(paper.mps.interface == InterfaceModel::Harmonic);
     CHECK(paper.mps.shifting == Shifting::All);
     CHECK(paper.mps.anti_clustering == AntiClustering::DynamicStabilization);
+    CHECK(paper.time.viscous_scheme == ViscousScheme::Explicit);
 
     const Settings& air = find_preset("dam-break-air")->settings;
     CHECK(air.phases == PhaseSet::WaterAir);
@@ -495,7 +496,7 @@ TEST_CASE("settings_to_json writes every key, nested, dt null when absent", "[pa
     CHECK(contains(text, "\"kernel\":\"KF1\""));
     CHECK(contains(text, "\"gauges\":[0.08,0.2,0.32,0.44]"));
     CHECK(text.rfind("{\"scenario\":\"dam-break\",\"particle_spacing\":0.0073,", 0) == 0);
-    CHECK(param_keys().size() == 53);
+    CHECK(param_keys().size() == 54);
 }
 
 TEST_CASE("mps-run --set overrides", "[params][cli]") {

@@ -157,6 +157,7 @@ TEST_CASE(
         s.turbulence.eddy_viscosity = nu - 1e-6;  // plus the particles' molecular 1e-6
         s.time.end = 0.04;
         s.time.dt = dt;
+        s.time.viscous_scheme = ViscousScheme::Explicit;  // auto would be implicit here
         Particles p = shear_block(0.0);
         const double depth = kNz * kL0;
         for (size_t i = 0; i < p.size(); ++i) p.u[i] = 0.1 * std::sin(M_PI * p.z[i] / depth);
@@ -176,6 +177,50 @@ TEST_CASE(
     CHECK(sub_small == 1);
     CHECK(small < 0.9);  // the viscosity acted (0.82 measured)
     CHECK(big == Approx(small).epsilon(0.05));
+}
+
+TEST_CASE(
+    "implicit viscosity: a shear wave decays as the analytic solution at 1x, 5x and 25x the "
+    "explicit limit, with no sub-steps",
+    "[turbulence]") {
+    // u = U cos(pi z / H) in the free block (no walls: its top and bottom are free,
+    // du/dz = 0 there), gravity off, nu = 0.05 m^2/s. The mode decays as
+    // exp(-nu (pi/H)^2 t): kinetic energy exp(-2 nu (pi/H)^2 t), 0.373 at t = 0.04 s.
+    // Measured: explicit at the limit 0.384; implicit 0.385 / 0.387 / 0.395 at 1x / 5x / 25x
+    // (the discrete Laplacian, lattice and free edges included: 3 to 6 % above the
+    // analytic value). An unstable explicit step at 5x would blow up instead.
+    const double nu = 0.05, limit = 0.1 * kL0 * kL0 / nu, depth = kNz * kL0;
+    const double k2 = (M_PI / depth) * (M_PI / depth), t_end = 0.04;
+    auto run = [&](double dt, ViscousScheme scheme, int* substeps) {
+        Settings s = block_settings(TurbulenceModel::Constant);
+        s.turbulence.eddy_viscosity = nu - 1e-6;  // plus the particles' molecular 1e-6
+        s.time.end = t_end;
+        s.time.dt = dt;
+        s.time.viscous_scheme = scheme;
+        Particles p = shear_block(0.0);
+        for (size_t i = 0; i < p.size(); ++i) p.u[i] = 0.1 * std::cos(M_PI * p.z[i] / depth);
+        std::vector<FieldError> errors;
+        auto sim = Simulation::create_from(s, std::move(p), &errors);
+        REQUIRE(sim);
+        const double e0 = sim->measure().kinetic_energy;
+        while (sim->step()) {}
+        REQUIRE(sim->stability().stable);
+        *substeps = sim->max_viscous_substeps();
+        return sim->measure().kinetic_energy / e0;
+    };
+    const double exact = std::exp(-2 * nu * k2 * t_end);
+    for (double factor : {1.0, 5.0, 25.0}) {
+        int sub = 0;
+        const double dt = factor * limit;
+        const double implicit = run(dt, ViscousScheme::Implicit, &sub);
+        INFO(factor << "x the limit: kinetic energy left " << implicit << ", analytic " << exact);
+        CHECK(sub == 1);
+        CHECK(implicit == Approx(exact).epsilon(0.08));
+    }
+    int sub = 0;
+    const double explicit_small = run(limit, ViscousScheme::Explicit, &sub);
+    INFO("explicit at the limit: " << explicit_small << ", analytic " << exact);
+    CHECK(explicit_small == Approx(exact).epsilon(0.05));
 }
 
 static Settings coarse_dam_break(TurbulenceModel m) {

@@ -4,10 +4,10 @@
 
 #include "engine/pressure/jacobi_sweeps.hpp"
 
+#include <omp.h>
 #include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
-#include <omp.h>
 
 #include <algorithm>
 #include <cmath>
