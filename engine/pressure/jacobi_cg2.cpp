@@ -1,6 +1,8 @@
 // engine/pressure/jacobi_cg2.cpp: see jacobi_cg2.hpp.
 #include "engine/pressure/jacobi_cg2.hpp"
 
+#include "engine/pressure/yield_barrier.hpp"
+
 #include <omp.h>
 
 #include <cmath>
@@ -32,6 +34,7 @@ SolveReport JacobiCg2::solve(const CsrMatrix& a, const std::array<const std::vec
     const int* col = a.col.data();
     const double* val = a.val.data();
     double* part = partial_.data();
+    YieldBarrier barrier(threads_);
     std::array<double, 2> bb_out{0, 0}, rr_out{0, 0};
     int it_out = 0;
     bool bad_out = false;
@@ -41,6 +44,15 @@ SolveReport JacobiCg2::solve(const CsrMatrix& a, const std::array<const std::vec
         const int lo = static_cast<int>(static_cast<long>(n) * tid / nt);
         const int hi = static_cast<int>(static_cast<long>(n) * (tid + 1) / nt);
         double* mine = part + static_cast<size_t>(tid) * kStride;
+        // The yielding barrier needs the whole team it was made for; a smaller team (the
+        // runtime may give fewer threads) uses OpenMP's.
+        auto sync = [&] {
+            if (nt == threads_) {
+                barrier.wait();
+            } else {
+#pragma omp barrier
+            }
+        };
         auto total = [&](int slot) {
             double t = 0;
             for (int k = 0; k < nt; ++k) t += part[static_cast<size_t>(k) * kStride + slot];
@@ -74,14 +86,14 @@ SolveReport JacobiCg2::solve(const CsrMatrix& a, const std::array<const std::vec
             s[5] += r1[i] * z1[i];
         }
         for (int k = 0; k < 7; ++k) mine[k] = s[k];
-#pragma omp barrier
+        sync();
         double bb[2] = {total(0), total(1)}, rr[2] = {total(2), total(3)};
         double rz[2] = {total(4), total(5)};
         const bool bad = total(6) > 0;
         double target[2];
         for (int c = 0; c < 2; ++c) target[c] = tol_ * tol_ * (bb[c] > 0 ? bb[c] : 1.0);
         int it = 0;
-#pragma omp barrier
+        sync();
         while (!bad && it < max_it_ && std::isfinite(rr[0] + rr[1]) &&
                (rr[0] > target[0] || rr[1] > target[1])) {
             const bool on0 = rr[0] > target[0], on1 = rr[1] > target[1];
@@ -100,7 +112,7 @@ SolveReport JacobiCg2::solve(const CsrMatrix& a, const std::array<const std::vec
             }
             mine[0] = pq0;
             mine[1] = pq1;
-#pragma omp barrier
+            sync();
             const double alpha0 = on0 ? rz[0] / total(0) : 0.0;
             const double alpha1 = on1 ? rz[1] / total(1) : 0.0;
             // x, r, z; slots 2-3 |r|^2, 4-5 r.z.
@@ -118,7 +130,7 @@ SolveReport JacobiCg2::solve(const CsrMatrix& a, const std::array<const std::vec
                 t[3] += r1[i] * z1[i];
             }
             for (int k = 0; k < 4; ++k) mine[2 + k] = t[k];
-#pragma omp barrier
+            sync();
             const double rz0 = total(4), rz1 = total(5);
             const double beta0 = on0 ? rz0 / rz[0] : 0.0, beta1 = on1 ? rz1 / rz[1] : 0.0;
             if (on0) rr[0] = total(2), rz[0] = rz0;
@@ -128,7 +140,7 @@ SolveReport JacobiCg2::solve(const CsrMatrix& a, const std::array<const std::vec
                 if (on1) p1[i] = z1[i] + beta1 * p1[i];
             }
             ++it;
-#pragma omp barrier
+            sync();
         }
         if (tid == 0) {
             bb_out = {bb[0], bb[1]};

@@ -3,6 +3,7 @@
 #include "engine/pressure/pressure_solver.hpp"
 
 #include "engine/pressure/jacobi_sweeps.hpp"
+#include "engine/pressure/yield_barrier.hpp"
 
 #include <omp.h>
 #include <Eigen/CholmodSupport>
@@ -70,6 +71,7 @@ public:
         const int threads = threads_;
         partial_.assign(static_cast<size_t>(threads) * kStride, 0.0);
         double* part = partial_.data();
+        YieldBarrier barrier(threads);
         double bb = 0, rr = 0;
         int it = 0;
         bool bad_diagonal = false;
@@ -79,6 +81,15 @@ public:
             const int lo = static_cast<int>(static_cast<long>(n) * tid / nt);
             const int hi = static_cast<int>(static_cast<long>(n) * (tid + 1) / nt);
             double* mine = part + static_cast<size_t>(tid) * kStride;
+            // The yielding barrier needs the whole team it was made for; a smaller team
+            // (the runtime may give fewer threads) uses OpenMP's.
+            auto sync = [&] {
+                if (nt == threads) {
+                    barrier.wait();
+                } else {
+#pragma omp barrier
+                }
+            };
             auto total = [&](int slot) {
                 double t = 0;
                 for (int k = 0; k < nt; ++k) t += part[static_cast<size_t>(k) * kStride + slot];
@@ -101,13 +112,13 @@ public:
             mine[0] = l_bb;
             mine[1] = l_rr;
             mine[2] = l_bad;
-#pragma omp barrier
+            sync();
             const double my_bb = total(0);
             double my_rr = total(1);
             const bool bad = total(2) > 0;
             // z = M^-1 r, p = z.
-#pragma omp single
-            coarse_correction(two_level);
+            if (tid == 0) coarse_correction(two_level);
+            sync();
             double l_rz = 0;
             for (int i = lo; i < hi; ++i) {
                 z_[i] = inv_diag_[i] * r_[i] + (two_level ? ec_[agg_[i]] : 0.0);
@@ -115,7 +126,7 @@ public:
                 l_rz += r_[i] * z_[i];
             }
             mine[3] = l_rz;
-#pragma omp barrier
+            sync();
             double rz = total(3);
             const double target2 = tol * tol * (my_bb > 0 ? my_bb : 1.0);
             int my_it = 0;
@@ -131,7 +142,7 @@ public:
                     l_pq += p_[i] * sum;
                 }
                 mine[s0] = l_pq;
-#pragma omp barrier
+                sync();
                 const double alpha = rz / total(s0);
                 double l_rr_new = 0;
                 for (int i = lo; i < hi; ++i) {
@@ -140,23 +151,23 @@ public:
                     l_rr_new += r_[i] * r_[i];
                 }
                 mine[s0 + 1] = l_rr_new;
-#pragma omp barrier
-#pragma omp single
-                coarse_correction(two_level);
+                sync();
+                if (tid == 0) coarse_correction(two_level);
+                sync();
                 double l_rz_new = 0;
                 for (int i = lo; i < hi; ++i) {
                     z_[i] = inv_diag_[i] * r_[i] + (two_level ? ec_[agg_[i]] : 0.0);
                     l_rz_new += r_[i] * z_[i];
                 }
                 mine[s0 + 2] = l_rz_new;
-#pragma omp barrier
+                sync();
                 const double rz_new = total(s0 + 2);
                 const double beta = rz_new / rz;
                 for (int i = lo; i < hi; ++i) p_[i] = z_[i] + beta * p_[i];
                 rz = rz_new;
                 my_rr = total(s0 + 1);
                 ++my_it;
-#pragma omp barrier
+                sync();
             }
             if (tid == 0) {
                 bb = my_bb;
