@@ -223,15 +223,15 @@ private:
         for (int c = 0; c < nc; ++c) member_start_[c + 1] += member_start_[c];
         members_.resize(n);
         {
-            std::vector<int> fill(member_start_.begin(), member_start_.end() - 1);
-            for (int i = 0; i < n; ++i) members_[fill[agg_[i]]++] = i;
+            fill_.assign(member_start_.begin(), member_start_.end() - 1);
+            for (int i = 0; i < n; ++i) members_[fill_[agg_[i]]++] = i;
         }
         marker_.assign(nc, -1);
         acc_.resize(nc);
         c_start_.assign(1, 0);
         c_index_.clear();
         c_value_.clear();
-        std::vector<int> cols;
+        std::vector<int>& cols = cols_;  // kept: no allocation once it has grown
         for (int c = 0; c < nc; ++c) {
             cols.clear();
             for (int m = member_start_[c]; m < member_start_[c + 1]; ++m) {
@@ -258,6 +258,7 @@ private:
         coarse_llt_.compute(coarse);
         rc_.resize(nc);
         ec_.resize(nc);
+        tc_.resize(nc);
         return coarse_llt_.info() == Eigen::Success;
     }
 
@@ -266,16 +267,21 @@ private:
         if (!two_level) return;
         rc_.setZero();
         for (size_t i = 0; i < agg_.size(); ++i) rc_[agg_[i]] += r_[i];
-        ec_ = coarse_llt_.solve(rc_);
+        // x = P^T L^-T L^-1 P b, written out so that nothing is allocated (Eigen's solve()
+        // applies the last permutation in place, through a temporary mask).
+        tc_ = coarse_llt_.permutationP() * rc_;
+        coarse_llt_.matrixL().solveInPlace(tc_);
+        coarse_llt_.matrixU().solveInPlace(tc_);
+        ec_ = coarse_llt_.permutationPinv() * tc_;
     }
 
     SolverSettings settings_;
     int threads_;
     std::vector<double> inv_diag_, r_, z_, p_, q_, partial_;
-    std::vector<int> agg_, member_start_, members_, marker_, c_start_, c_index_;
+    std::vector<int> agg_, member_start_, members_, marker_, c_start_, c_index_, fill_, cols_;
     std::vector<double> acc_, c_value_;
     Eigen::SimplicialLLT<ColMatrix> coarse_llt_;
-    Eigen::VectorXd rc_, ec_;
+    Eigen::VectorXd rc_, ec_, tc_;
 };
 
 // A direct solve: CHOLMOD's supernodal LL^T, the symbolic analysis redone each step
