@@ -62,7 +62,7 @@ inline std::array<double, 4> gradient_sums2(const Stencil& s, int i, Phi&& phi, 
         s, i,
         [&](int j, double dx, double dz, double r2) {
             if (r2 <= 0) return;
-            const double f = s.kernel.w(std::sqrt(r2), s.re) / r2;
+            const double f = s.kernel.weight(std::sqrt(r2), s.re) / r2;
             const double da = phi(j) - phi_i, db = psi(j) - psi_i;
             g[0] += da * dx * f;
             g[1] += da * dz * f;
@@ -84,7 +84,7 @@ inline std::array<double, 2> gradient_sums(const Stencil& s, int i, double ref, 
         s, i,
         [&](int j, double dx, double dz, double r2) {
             if (r2 <= 0) return;
-            const double wij = s.kernel.w(std::sqrt(r2), s.re);
+            const double wij = s.kernel.weight(std::sqrt(r2), s.re);
             const double f = factor(j, (phi(j) - ref) / r2 * wij);
             gx += f * dx;
             gz += f * dz;
@@ -101,7 +101,7 @@ inline std::array<double, 2> laplacian_sums2(const Stencil& s, int i, Weight&& w
     const double phi_i = phi(i), psi_i = psi(i);
     double la = 0, lb = 0;
     for_each_neighbour(s, i, [&](int j, double, double, double r2) {
-        const double wij = s.kernel.w(std::sqrt(r2), s.re);
+        const double wij = s.kernel.weight(std::sqrt(r2), s.re);
         const double k = weight(j);
         la += k * (phi(j) - phi_i) * wij;
         lb += k * (psi(j) - psi_i) * wij;

@@ -68,7 +68,7 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
             for (int c = -m; c <= 0; ++c) {
                 if (a == 0 && c == 0) continue;
                 const double r = l0 * std::sqrt(double(a * a + c * c));
-                if (r < re_n) mz += c * l0 / r * kernel->w(r, re_n);
+                if (r < re_n) mz += c * l0 / r * kernel->weight(r, re_n);
             }
         m_flat = std::abs(mz);
     }

@@ -97,7 +97,7 @@ void Simulation::Impl::shift(double dt) {
             grad, i,
             [&](int, double dx, double dz, double r2) {
                 if (r2 <= 0) return;
-                const double f = kernel->w(std::sqrt(r2), re_g) / r2;
+                const double f = kernel->weight(std::sqrt(r2), re_g) / r2;
                 gx += dx * f;
                 gz += dz * f;
             },
@@ -119,7 +119,7 @@ void Simulation::Impl::shift(double dt) {
                 [&](int, double dx, double dz, double r2) {
                     if (r2 <= 0) return;
                     const double r = std::sqrt(r2);
-                    const double f = kernel->w(r, re_n) / r;
+                    const double f = kernel->weight(r, re_n) / r;
                     nx += dx * f;
                     nz += dz * f;
                 },

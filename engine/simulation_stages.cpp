@@ -186,7 +186,7 @@ bool Simulation::Impl::implicit_viscosity(double dt) {
             const double r2 = dx * dx + dz * dz;
             if (r2 >= re2) continue;
             if (diag < 0 && j > i) diag = slot++;
-            const double a = h * nu_pair(i, j, nui) * kernel->w(std::sqrt(r2), re_l);
+            const double a = h * nu_pair(i, j, nui) * kernel->weight(std::sqrt(r2), re_l);
             sum += a;
             if (viscous_row[j] >= 0) {
                 Av.col[slot] = viscous_row[j];
@@ -275,7 +275,7 @@ void Simulation::Impl::number_density() {
         double mx = 0, mz = 0, mwx = 0, mwz = 0;  // sum of (r_j - r_i)/r_ij w_ij
         for_each_neighbour(nd, i, [&](int j, double dx, double dz, double r2) {
             const double r = std::sqrt(r2);
-            const double wij = kernel->w(r, re_n);
+            const double wij = kernel->weight(r, re_n);
             ni += wij;
             const double f = r > 0 ? wij / r : 0.0;
             mx += dx * f;
@@ -383,10 +383,10 @@ void Simulation::Impl::assemble(double dt) {
             const double r2 = dx * dx + dz * dz;
             if (mixed && r2 < re_g2 && r2 > 0)
                 div += ((P.u[j] - P.u[i]) * dx + (P.w[j] - P.w[i]) * dz) / r2 *
-                       kernel->w(std::sqrt(r2), re_g);
+                       kernel->weight(std::sqrt(r2), re_g);
             if (r2 >= re_l * re_l) continue;  // the same test as pass 1
             if (diag < 0 && j > i) diag = slot++;
-            const double wij = kernel->w(std::sqrt(r2), re_l);
+            const double wij = kernel->weight(std::sqrt(r2), re_l);
             const double aij = over_rho_pair(i, j, lap_coef * wij);
             sum += aij;
             if (unknown[j] >= 0) {

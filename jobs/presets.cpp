@@ -8,14 +8,17 @@ std::vector<Preset> make_presets() {
     std::vector<Preset> list;
 
     const Settings base;  // the defaults of settings.hpp (laminar)
-    // The dam break ships the mixing-length closure: with it the front is within 5 % of
-    // Martin & Moyce at L/20 (laminar: +10 %), docs/validation.md.
+    // The dam break ships the mixing-length closure (implicit under time.viscous_scheme
+    // auto) and the mixed pressure source: with both the front is within 5 % of Martin &
+    // Moyce at L/20 and L/40 (4.3 / 5.0 %; laminar: 8.9 / 11.3 %), docs/validation.md.
     Settings dam_break = base;
     dam_break.turbulence.model = TurbulenceModel::MixingLength;
+    dam_break.mps.pressure_source = PressureSource::Mixed;
     list.push_back({"dam-break",
                     "Dam break of Koshizuka & Oka (1996): a 0.146 x 0.292 m water column "
                     "(L x 2L) at the left wall of a 0.584 m tank, l0 = 7.3 mm (L/20), water "
-                    "only, kernel KF1, mixing-length turbulence, Courant-limited step, 1 s.",
+                    "only, kernel KF1, mixing-length turbulence, the mixed pressure source "
+                    "(Tanaka & Masunaga 2010), Courant-limited step, 1 s.",
                     dam_break});
 
     Settings fine = dam_break;

@@ -134,11 +134,16 @@ def main():
     # The settings that decide the front, each at L/20 and L/40 (the preset's other values).
     print("\n## The front by setting (mean abs error against Martin & Moyce, no time shift)\n")
     variants = [("laminar, no anti-clustering (the default before issue 11)",
-                 ["turbulence.model=laminar", "mps.anti_clustering=none"]),
-                ("laminar", ["turbulence.model=laminar"]),
+                 ["turbulence.model=laminar", "mps.anti_clustering=none",
+                  "mps.pressure_source=density"]),
+                ("laminar (the engine's defaults)",
+                 ["turbulence.model=laminar", "mps.pressure_source=density"]),
+                ("laminar, mixed source", ["turbulence.model=laminar"]),
                 ("mixing-length, no anti-clustering", ["mps.anti_clustering=none"]),
-                ("mixing-length, mixed source", ["mps.pressure_source=mixed"]),
-                ("mixing-length (the preset as shipped)", [])]
+                ("mixing-length, density source",
+                 ["mps.pressure_source=density"]),
+                ("mixing-length, explicit viscous sub-steps", ["time.viscous_scheme=explicit"]),
+                ("mixing-length, mixed source (the preset as shipped)", [])]
     print("| setting | L/20 | L/40 |")
     print("|---|---|---|")
     for label, sets in variants:

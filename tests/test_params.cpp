@@ -119,6 +119,7 @@ TEST_CASE("presets hold the values they promise", "[params]") {
     CHECK(dam.turbulence.model == TurbulenceModel::MixingLength);
     CHECK_FALSE(same_settings(dam, defaults));
     defaults.turbulence.model = TurbulenceModel::MixingLength;
+    defaults.mps.pressure_source = PressureSource::Mixed;
     CHECK(same_settings(dam, defaults));
     CHECK(find_preset("dam-break-air")->settings.turbulence.model == TurbulenceModel::Laminar);
     CHECK(dam.particle_spacing == 0.0073);

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "engine/kernels/kernel_formulas.hpp"
+
 namespace mps {
 
 struct Kernel {
@@ -17,6 +19,20 @@ struct Kernel {
     double (*w)(double r, double re);     // weight, 0 for r >= re
     double (*dwdr)(double r, double re);  // derivative dw/dr, 0 for r >= re
     bool singular;                        // w -> infinity as r -> 0 (the rational kernels)
+    int number;                           // 1 ... 6: the N of KFN
+    // w(r, re), the same function as w but inlined into the caller's loop: a switch that
+    // takes the same branch for every pair of a run (perfectly predicted) instead of an
+    // indirect call the compiler cannot see through.
+    double weight(double r, double re) const {
+        switch (number) {
+        case 1: return kernel_formulas::kf1(r, re);
+        case 2: return kernel_formulas::kf2(r, re);
+        case 3: return kernel_formulas::kf3(r, re);
+        case 4: return kernel_formulas::kf4(r, re);
+        case 5: return kernel_formulas::kf5(r, re);
+        default: return kernel_formulas::kf6(r, re);
+        }
+    }
 };
 
 // The registry: every kernel the engine knows, in id order.

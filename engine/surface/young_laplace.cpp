@@ -30,7 +30,7 @@ void YoungLaplaceJump::init(const Kernel& kernel, double l0, double re_n, double
             for (int c = -m; c <= k; ++c) {
                 if (a == 0 && c == 0) continue;
                 const double r = l0 * std::sqrt(double(a * a + c * c));
-                if (r < re_n) nk += kernel.w(r, re_n);
+                if (r < re_n) nk += kernel.weight(r, re_n);
             }
         depth_ratio_.push_back(nk / n0);
     }
