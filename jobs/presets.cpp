@@ -89,9 +89,14 @@ std::vector<Preset> make_presets() {
     still.particle_spacing = 0.005;
     still.time.end = 1.0;
     still.output.gauges = {0.1};
+    // The single-phase scheme of the dam-break preset: with the mixed source the still
+    // water's pressure is within 1.1 % of rho g (H - z) at 5 and 2.5 mm (density source:
+    // -4.0 and -2.1 %), docs/validation.md.
+    still.mps.pressure_source = PressureSource::Mixed;
     list.push_back({"hydrostatic",
                     "Still water 0.1 m deep filling a 0.2 m tank: pressure should settle to "
-                    "rho g (h - z) and the surface stay flat; l0 = 5 mm, 1 s.",
+                    "rho g (h - z) and the surface stay flat; l0 = 5 mm, mixed pressure "
+                    "source, 1 s.",
                     still});
 
     Settings drop;

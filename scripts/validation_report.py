@@ -6,7 +6,8 @@ docs/validation.md (Markdown). Standard library only.
 
 Cases: the dam break at L/10, L/20 and L/40 (l0 = 14.6, 7.3, 3.65 mm) to 1 s, compared
 with Martin & Moyce (1952); the hydrostatic tank (l0 = 5 mm and 2.5 mm) to 2 s, whose
-pressure, averaged over the frames after 1 s, is compared with rho g (H - z).
+pressure, averaged over the frames after 1 s, is compared with rho g (H - z), with the
+preset's mixed source and with the engine's default density source.
 """
 import argparse, csv, glob, json, math, os, subprocess, sys
 
@@ -165,22 +166,27 @@ def main():
             cells.append("%.1f %%" % (100 * e))
         print("| %s | %s |" % (label, " | ".join(cells)))
     print("\n## Hydrostatic tank\n")
-    print("| l0 (mm) | frames averaged | mean error of p (deeper than 3 l0) | max bin error |"
-          " kinetic energy at 1 s (J/m) | largest kinetic energy (J/m) |")
-    print("|---|---|---|---|---|---|")
+    print("| pressure source | l0 (mm) | frames averaged | mean error of p (deeper than 3 l0) |"
+          " max bin error | kinetic energy at 1 s (J/m) | largest kinetic energy (J/m) |")
+    print("|---|---|---|---|---|---|---|")
     profiles = []
-    for l0 in (0.005, 0.0025):
-        d = os.path.join(args.out, "hydrostatic-%g" % l0)
-        run(d, "hydrostatic", ["particle_spacing=%g" % l0, "time.end=2.0",
-                                "output.frame_interval=0.05"], args.reuse)
-        params = json.load(open(os.path.join(d, "params.json")))
-        rows, frames, mean, worst = hydrostatic(d, params, 1.0)
-        profiles.append((l0, rows))
-        stats = load_stats(d)
-        ke1 = next(r["kinetic_energy"] for r in stats if r["t"] >= 1.0 - 1e-9)
-        kemax = max(r["kinetic_energy"] for r in stats)
-        print("| %.1f | %d | %+.2f %% | %.2f %% | %.4f | %.4f |" % (
-            1000 * l0, frames, 100 * mean, 100 * worst, ke1, kemax))
+    # The preset as shipped (the mixed source), then the engine's default density source.
+    for label, extra, tag in (("mixed (the preset)", [], ""),
+                              ("density (the engine's default)",
+                               ["mps.pressure_source=density"], "-density")):
+        for l0 in (0.005, 0.0025):
+            d = os.path.join(args.out, "hydrostatic-%g%s" % (l0, tag))
+            run(d, "hydrostatic", ["particle_spacing=%g" % l0, "time.end=2.0",
+                                    "output.frame_interval=0.05"] + extra, args.reuse)
+            params = json.load(open(os.path.join(d, "params.json")))
+            rows, frames, mean, worst = hydrostatic(d, params, 1.0)
+            if not tag:
+                profiles.append((l0, rows))
+            stats = load_stats(d)
+            ke1 = next(r["kinetic_energy"] for r in stats if r["t"] >= 1.0 - 1e-9)
+            kemax = max(r["kinetic_energy"] for r in stats)
+            print("| %s | %.1f | %d | %+.2f %% | %.2f %% | %.4f | %.4f |" % (
+                label, 1000 * l0, frames, 100 * mean, 100 * worst, ke1, kemax))
     print("\nPressure profile at l0 = %.1f mm (bins of one l0 in z, time-averaged):\n" %
           (1000 * profiles[0][0]))
     print("| z (m) | p simulated (Pa) | rho g (H - z) (Pa) |")

@@ -21,135 +21,143 @@ using namespace mps::test;
 
 TEST_CASE("still water: pressure settles to rho g (H - z) and the water stays put",
           "[hydrostatic]") {
-    Settings s;  // the hydrostatic preset's values
-    s.scenario = Scenario::Hydrostatic;
-    s.particle_spacing = 0.005;
-    s.geometry.column_height = 0.1;
-    s.geometry.column_width = 0.2;
-    s.geometry.tank_length = 0.2;
-    s.geometry.tank_height = 0.15;
-    s.time.end = 1.0;
-    s.output.gauges = {0.1};
-    // Probes: on the floor, at mid-depth, on the right wall, in the air above the water.
-    s.output.pressure_probes = {{0.1, 0.0}, {0.1, 0.05}, {0.2, 0.03}, {0.1, 0.14}};
-    s.threads = 1;
-    const double l0 = s.particle_spacing, H = s.geometry.column_height;
-    const double L = s.geometry.tank_length, rho = s.fluid.water_density, g = s.fluid.gravity;
+    for (const PressureSource source : {PressureSource::Density, PressureSource::Mixed}) {
+        const bool mixed = source == PressureSource::Mixed;
+        INFO("mps.pressure_source " << (mixed ? "mixed" : "density"));
+        Settings s;  // the hydrostatic preset's values (mixed source), and the engine default's
+        s.mps.pressure_source = source;
+        s.scenario = Scenario::Hydrostatic;
+        s.particle_spacing = 0.005;
+        s.geometry.column_height = 0.1;
+        s.geometry.column_width = 0.2;
+        s.geometry.tank_length = 0.2;
+        s.geometry.tank_height = 0.15;
+        s.time.end = 1.0;
+        s.output.gauges = {0.1};
+        // Probes: on the floor, at mid-depth, on the right wall, in the air above the water.
+        s.output.pressure_probes = {{0.1, 0.0}, {0.1, 0.05}, {0.2, 0.03}, {0.1, 0.14}};
+        s.threads = 1;
+        const double l0 = s.particle_spacing, H = s.geometry.column_height;
+        const double L = s.geometry.tank_length, rho = s.fluid.water_density, g = s.fluid.gravity;
 
-    auto sim = make(s);
-    const Particles& P = sim->particles();
-    const long water = static_cast<long>(P.count(Kind::Water));
-    REQUIRE(water == 40 * 20);  // the tank's length x the depth, on the lattice
-    const StatsRow first = sim->measure();
-    // Potential energy of the initial lattice: rho g l0^2 sum z = rho g L H^2 / 2 exactly.
-    CHECK(first.potential_energy == Approx(rho * g * L * H * H / 2).epsilon(1e-12));
-    const double e0 = first.kinetic_energy + first.potential_energy;
+        auto sim = make(s);
+        const Particles& P = sim->particles();
+        const long water = static_cast<long>(P.count(Kind::Water));
+        REQUIRE(water == 40 * 20);  // the tank's length x the depth, on the lattice
+        const StatsRow first = sim->measure();
+        // Potential energy of the initial lattice: rho g l0^2 sum z = rho g L H^2 / 2 exactly.
+        CHECK(first.potential_energy == Approx(rho * g * L * H * H / 2).epsilon(1e-12));
+        const double e0 = first.kinetic_energy + first.potential_energy;
 
-    // Time averages after t_settle: pressure in depth bins one l0 thick (by the particle's
-    // current z), over water particles at least 3 l0 from the side walls.
-    const double t_settle = 0.5;
-    const int nb = static_cast<int>(std::lround(H / l0));
-    std::vector<double> bin_sum(nb, 0.0);
-    std::vector<long> bin_count(nb, 0);
-    double max_speed = 0, max_ke = 0, max_energy = e0, gauge_lo = INFINITY, gauge_hi = -INFINITY;
-    std::vector<double> probe_sum(s.output.pressure_probes.size(), 0.0);
-    double probe_air_max = 0;
-    long max_escaped = 0, late_steps = 0;
-    while (sim->step()) {
-        const StatsRow r = sim->measure();
-        max_energy = std::max(max_energy, r.kinetic_energy + r.potential_energy);
-        max_escaped = std::max(max_escaped, r.escaped);
-        if (sim->time() <= t_settle) continue;
-        ++late_steps;
-        max_speed = std::max(max_speed, r.max_speed);
-        max_ke = std::max(max_ke, r.kinetic_energy);
-        gauge_lo = std::min(gauge_lo, r.gauges[0]);
-        gauge_hi = std::max(gauge_hi, r.gauges[0]);
-        REQUIRE(r.probes.size() == probe_sum.size());
-        for (size_t k = 0; k < r.probes.size(); ++k) probe_sum[k] += r.probes[k];
-        probe_air_max = std::max(probe_air_max, std::abs(r.probes[3]));
-        for (size_t i = 0; i < P.size(); ++i) {
-            if (P.kind[i] != Kind::Water) continue;
-            if (P.x[i] < 3 * l0 || P.x[i] > L - 3 * l0) continue;
-            const int bin = static_cast<int>(std::floor(P.z[i] / l0));
-            if (bin < 0 || bin >= nb) continue;
-            bin_sum[bin] += P.p[i];
-            ++bin_count[bin];
+        // Time averages after t_settle: pressure in depth bins one l0 thick (by the particle's
+        // current z), over water particles at least 3 l0 from the side walls.
+        const double t_settle = 0.5;
+        const int nb = static_cast<int>(std::lround(H / l0));
+        std::vector<double> bin_sum(nb, 0.0);
+        std::vector<long> bin_count(nb, 0);
+        double max_speed = 0, max_ke = 0, max_energy = e0, gauge_lo = INFINITY,
+               gauge_hi = -INFINITY;
+        std::vector<double> probe_sum(s.output.pressure_probes.size(), 0.0);
+        double probe_air_max = 0;
+        long max_escaped = 0, late_steps = 0;
+        while (sim->step()) {
+            const StatsRow r = sim->measure();
+            max_energy = std::max(max_energy, r.kinetic_energy + r.potential_energy);
+            max_escaped = std::max(max_escaped, r.escaped);
+            if (sim->time() <= t_settle) continue;
+            ++late_steps;
+            max_speed = std::max(max_speed, r.max_speed);
+            max_ke = std::max(max_ke, r.kinetic_energy);
+            gauge_lo = std::min(gauge_lo, r.gauges[0]);
+            gauge_hi = std::max(gauge_hi, r.gauges[0]);
+            REQUIRE(r.probes.size() == probe_sum.size());
+            for (size_t k = 0; k < r.probes.size(); ++k) probe_sum[k] += r.probes[k];
+            probe_air_max = std::max(probe_air_max, std::abs(r.probes[3]));
+            for (size_t i = 0; i < P.size(); ++i) {
+                if (P.kind[i] != Kind::Water) continue;
+                if (P.x[i] < 3 * l0 || P.x[i] > L - 3 * l0) continue;
+                const int bin = static_cast<int>(std::floor(P.z[i] / l0));
+                if (bin < 0 || bin >= nb) continue;
+                bin_sum[bin] += P.p[i];
+                ++bin_count[bin];
+            }
         }
-    }
-    REQUIRE(sim->stability().stable);
-    CHECK(sim->stability().reason.empty());
-    CHECK(sim->time() == Approx(s.time.end).margin(1e-12));
-    CHECK(max_escaped == 0);
-    REQUIRE(late_steps > 100);
+        REQUIRE(sim->stability().stable);
+        CHECK(sim->stability().reason.empty());
+        CHECK(sim->time() == Approx(s.time.end).margin(1e-12));
+        CHECK(max_escaped == 0);
+        REQUIRE(late_steps > 100);
 
-    // Pressure profile. Bins deeper than 3 l0 below H: mean |relative error| and the worst
-    // bin, the bottom bin, and the least-squares slope dp/dz against -rho g.
-    double sum_rel = 0, worst_rel = 0;
-    int used = 0;
-    double sz = 0, sp = 0, szz = 0, szp = 0;
-    std::string profile;
-    for (int bin = 0; bin < nb; ++bin) {
-        const double zc = (bin + 0.5) * l0;
-        REQUIRE(bin_count[bin] > 0);
-        const double p = bin_sum[bin] / bin_count[bin];
-        const double exact = rho * g * (H - zc);
-        profile += "z " + std::to_string(zc) + ": p " + std::to_string(p) + " vs " +
-                   std::to_string(exact) + "\n";
-        if (H - zc <= 3 * l0) continue;
-        const double rel = std::abs(p - exact) / exact;
-        sum_rel += rel;
-        worst_rel = std::max(worst_rel, rel);
-        ++used;
-        sz += zc;
-        sp += p;
-        szz += zc * zc;
-        szp += zc * p;
-    }
-    const double mean_rel = sum_rel / used;
-    const double slope = (used * szp - sz * sp) / (used * szz - sz * sz);
-    const double p_bottom = bin_sum[0] / bin_count[0];
-    const double exact_bottom = rho * g * (H - 0.5 * l0);
-    INFO(profile << "mean |rel| " << mean_rel << " over " << used << " bins, worst " << worst_rel
-                 << ", slope " << slope << " (exact " << -rho * g << "), bottom " << p_bottom
-                 << " vs " << exact_bottom << "; after t = " << t_settle << ": max speed "
-                 << max_speed << " m/s, max KE " << max_ke << " J/m, gauge " << gauge_lo << " .. "
-                 << gauge_hi << " m; max (E - E0)/E0 " << max_energy / e0 - 1);
-    // measured (l0 = 5 mm, 1 s): mean |rel| 0.035 (MPS pressures sit a few % low: the top
-    // layer is held at p = 0, so the effective surface is below H), worst bin 0.105 (3.5 l0
-    // deep), bottom bin -1.45 %, slope -9853 (within 0.5 % of -rho g).
-    CHECK(mean_rel < 0.05);
-    CHECK(worst_rel < 0.15);
-    CHECK(std::abs(p_bottom - exact_bottom) / exact_bottom < 0.03);
-    CHECK(std::abs(slope / (-rho * g) - 1.0) < 0.05);
-    // The water stays (nearly) at rest and flat. measured: max speed 0.23 m/s (a few
-    // particles at the surface; sqrt(g H) = 0.99 m/s), max KE 0.034 J/m (0.35 % of the
-    // potential energy), gauge within 0.0956 .. 0.1025 m, energy at most +1.03 %.
-    // Note: the kinetic energy of this still water keeps growing (0.005 J/m at 0.3 s to
-    // 0.04 J/m at 1.5 s at l0 = 1 cm); these bounds hold up to 1 s only.
-    CHECK(max_speed < 0.35);
-    CHECK(max_ke < 0.01 * first.potential_energy);
-    CHECK(gauge_lo > H - 2 * l0);
-    CHECK(gauge_hi < H + 2 * l0);
-    CHECK(max_energy < 1.03 * e0);
+        // Pressure profile. Bins deeper than 3 l0 below H: mean |relative error| and the worst
+        // bin, the bottom bin, and the least-squares slope dp/dz against -rho g.
+        double sum_rel = 0, worst_rel = 0;
+        int used = 0;
+        double sz = 0, sp = 0, szz = 0, szp = 0;
+        std::string profile;
+        for (int bin = 0; bin < nb; ++bin) {
+            const double zc = (bin + 0.5) * l0;
+            REQUIRE(bin_count[bin] > 0);
+            const double p = bin_sum[bin] / bin_count[bin];
+            const double exact = rho * g * (H - zc);
+            profile += "z " + std::to_string(zc) + ": p " + std::to_string(p) + " vs " +
+                       std::to_string(exact) + "\n";
+            if (H - zc <= 3 * l0) continue;
+            const double rel = std::abs(p - exact) / exact;
+            sum_rel += rel;
+            worst_rel = std::max(worst_rel, rel);
+            ++used;
+            sz += zc;
+            sp += p;
+            szz += zc * zc;
+            szp += zc * p;
+        }
+        const double mean_rel = sum_rel / used;
+        const double slope = (used * szp - sz * sp) / (used * szz - sz * sz);
+        const double p_bottom = bin_sum[0] / bin_count[0];
+        const double exact_bottom = rho * g * (H - 0.5 * l0);
+        INFO(profile << "mean |rel| " << mean_rel << " over " << used << " bins, worst "
+                     << worst_rel << ", slope " << slope << " (exact " << -rho * g << "), bottom "
+                     << p_bottom << " vs " << exact_bottom << "; after t = " << t_settle
+                     << ": max speed " << max_speed << " m/s, max KE " << max_ke << " J/m, gauge "
+                     << gauge_lo << " .. " << gauge_hi << " m; max (E - E0)/E0 "
+                     << max_energy / e0 - 1);
+        // measured (l0 = 5 mm, 1 s): mean |rel| 0.035 (MPS pressures sit a few % low: the top
+        // layer is held at p = 0, so the effective surface is below H), worst bin 0.105 (3.5 l0
+        // deep), bottom bin -1.45 %, slope -9853 (within 0.5 % of -rho g).
+        // With the mixed source (the preset's; docs/validation.md) measured: mean |rel| 0.013.
+        CHECK(mean_rel < (mixed ? 0.02 : 0.05));
+        CHECK(worst_rel < 0.15);
+        CHECK(std::abs(p_bottom - exact_bottom) / exact_bottom < 0.03);
+        CHECK(std::abs(slope / (-rho * g) - 1.0) < 0.05);
+        // The water stays (nearly) at rest and flat. measured: max speed 0.23 m/s (a few
+        // particles at the surface; sqrt(g H) = 0.99 m/s), max KE 0.034 J/m (0.35 % of the
+        // potential energy), gauge within 0.0956 .. 0.1025 m, energy at most +1.03 %.
+        // Note: the kinetic energy of this still water keeps growing (0.005 J/m at 0.3 s to
+        // 0.04 J/m at 1.5 s at l0 = 1 cm); these bounds hold up to 1 s only.
+        CHECK(max_speed < 0.35);
+        CHECK(max_ke < 0.01 * first.potential_energy);
+        CHECK(gauge_lo > H - 2 * l0);
+        CHECK(gauge_hi < H + 2 * l0);
+        CHECK(max_energy < 1.03 * e0);
 
-    // The probes' time averages against rho g (H - z).
-    std::string probes;
-    std::vector<double> rel(3);
-    for (size_t k = 0; k < 3; ++k) {
-        const Point2 q = s.output.pressure_probes[k];
-        const double mean = probe_sum[k] / late_steps, exact = rho * g * (H - q.z);
-        rel[k] = mean / exact - 1;
-        probes += "probe (" + std::to_string(q.x) + ", " + std::to_string(q.z) +
-                  "): " + std::to_string(mean) + " vs " + std::to_string(exact) + "\n";
+        // The probes' time averages against rho g (H - z).
+        std::string probes;
+        std::vector<double> rel(3);
+        for (size_t k = 0; k < 3; ++k) {
+            const Point2 q = s.output.pressure_probes[k];
+            const double mean = probe_sum[k] / late_steps, exact = rho * g * (H - q.z);
+            rel[k] = mean / exact - 1;
+            probes += "probe (" + std::to_string(q.x) + ", " + std::to_string(q.z) +
+                      "): " + std::to_string(mean) + " vs " + std::to_string(exact) + "\n";
+        }
+        INFO(probes << "air probe max |p| " << probe_air_max);
+        // measured (l0 = 5 mm, 0.5-1 s): floor -2.2 %, mid-depth -3.9 %, side wall -1.9 % (the
+        // MPS pressures a few % low, as the bins above).
+        CHECK(std::abs(rel[0]) < 0.03);
+        CHECK(std::abs(rel[1]) < 0.05);
+        CHECK(std::abs(rel[2]) < 0.05);
+        CHECK(probe_air_max == 0.0);  // no particle within re of it: 0
     }
-    INFO(probes << "air probe max |p| " << probe_air_max);
-    // measured (l0 = 5 mm, 0.5-1 s): floor -2.2 %, mid-depth -3.9 %, side wall -1.9 % (the
-    // MPS pressures a few % low, as the bins above).
-    CHECK(std::abs(rel[0]) < 0.03);
-    CHECK(std::abs(rel[1]) < 0.05);
-    CHECK(std::abs(rel[2]) < 0.05);
-    CHECK(probe_air_max == 0.0);  // no particle within re of it: 0
 }
 
 // ---- 4. dam break against Martin & Moyce (1952) ----------------------------------------
