@@ -67,10 +67,10 @@ void Simulation::Impl::eddy_viscosity() {
     }
 }
 
-// Step 1: viscosity and gravity, explicit. The Laplacian of the velocity uses the
-// pairwise viscosity nu_ij (docs/method.md section 6): the arithmetic mean of nu + nu_t within
-// a phase, the harmonic mean across a water-air pair; a wall neighbour (at rest) takes
-// the fluid particle's own value.
+// Step 1: viscosity and gravity. The Laplacian of the velocity uses the pairwise
+// viscosity nu_ij (docs/method.md section 6): the arithmetic mean of nu + nu_t within a
+// phase, the harmonic mean across a water-air pair; a wall neighbour (at rest) takes the
+// fluid particle's own value. Explicit (sub-stepped) or implicit (implicit_viscosity()).
 void Simulation::Impl::predict(double dt) {
     const long n = static_cast<long>(P.size());
     const bool viscous = s.turbulence.model != TurbulenceModel::None;
@@ -79,17 +79,16 @@ void Simulation::Impl::predict(double dt) {
     // The explicit viscous term is stable for nu dt / l0^2 up to time.viscous_number; a
     // fixed dt beyond it (the paper's 3 ms under a large eddy viscosity) is split into
     // that many viscous sub-steps, the pressure step keeping dt.
-    int sub = 1;
-    const bool implicit = viscous && implicit_viscous;
-    if (viscous && !implicit) {
+    auto substeps_needed = [&] {
         double numax = 0;
 #pragma omp parallel for reduction(max : numax) schedule(static) num_threads(threads)
         for (long i = 0; i < n; ++i)
             if (is_fluid(P.kind[i]) && active[i]) numax = std::max(numax, P.nu[i] + P.nu_t[i]);
         const double ratio = numax * dt / (s.time.viscous_number * l0 * l0);
-        sub = std::clamp(static_cast<int>(std::ceil(ratio * (1 - 1e-9))), 1, kMaxViscousSubsteps);
-    }
-    max_substeps = std::max(max_substeps, sub);
+        return std::clamp(static_cast<int>(std::ceil(ratio * (1 - 1e-9))), 1, kMaxViscousSubsteps);
+    };
+    const bool implicit = viscous && implicit_viscous;
+    int sub = viscous && !implicit ? substeps_needed() : 1;
     // u_star holds the velocity being advanced; u_tmp the next sub-step's.
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (long i = 0; i < n; ++i) {
@@ -100,16 +99,9 @@ void Simulation::Impl::predict(double dt) {
     bool explicit_steps = viscous;
     if (implicit) {
         explicit_steps = !implicit_viscosity(dt);
-        if (explicit_steps) {
-            double numax = 0;
-            for (long i = 0; i < n; ++i)
-                if (is_fluid(P.kind[i]) && active[i]) numax = std::max(numax, P.nu[i] + P.nu_t[i]);
-            const double ratio = numax * dt / (s.time.viscous_number * l0 * l0);
-            sub =
-                std::clamp(static_cast<int>(std::ceil(ratio * (1 - 1e-9))), 1, kMaxViscousSubsteps);
-            max_substeps = std::max(max_substeps, sub);
-        }
+        if (explicit_steps) sub = substeps_needed();
     }
+    max_substeps = std::max(max_substeps, sub);
     const double hs = dt / sub;
     for (int k = 0; k < sub && explicit_steps; ++k) {
 #pragma omp parallel for schedule(static) num_threads(threads)
