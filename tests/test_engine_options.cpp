@@ -3,14 +3,18 @@
 // hand and against a converged solve, dynamic stabilization against the distance it
 // restores, shifting against a lattice's own spacing, the interface models and the mixed
 // source against still water's rho g (H - z) and against each other in one phase.
+#include <omp.h>
 #include <catch2/catch.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "engine/particles.hpp"
+#include "engine/pressure/jacobi_cg2.hpp"
 #include "engine/pressure/pressure_solver.hpp"
+#include "engine/pressure/yield_barrier.hpp"
 #include "engine/simulation.hpp"
 #include "tests/engine_helpers.hpp"
 
@@ -108,6 +112,143 @@ TEST_CASE("jacobi sweeps: a fixed number of sweeps, warm-started, converging to 
     REQUIRE(make_pressure_solver(cg, 1)->solve(a, b, xc).ok);
     CHECK(rj.residual < 1e-10);
     for (int i = 0; i < n; ++i) CHECK(xj[i] == Approx(xc[i]).epsilon(1e-9));
+}
+
+namespace {
+
+// A 2-D five-point Laplacian on an m x m grid plus a diagonal shift (SPD), as CSR.
+CsrMatrix grid_laplacian(int m, double shift) {
+    CsrMatrix a;
+    a.rows = m * m;
+    a.row_start.push_back(0);
+    for (int r = 0; r < m; ++r)
+        for (int c = 0; c < m; ++c) {
+            const int i = r * m + c;
+            const int cols[5] = {r > 0 ? i - m : -1, c > 0 ? i - 1 : -1, i, c < m - 1 ? i + 1 : -1,
+                                 r < m - 1 ? i + m : -1};
+            for (int j : cols) {
+                if (j < 0) continue;
+                a.col.push_back(j);
+                a.val.push_back(j == i ? 4.0 + shift : -1.0);
+            }
+            a.row_start.push_back(static_cast<int>(a.col.size()));
+        }
+    return a;
+}
+
+// The oracle: Gaussian elimination on the dense matrix (partial pivoting).
+std::vector<double> dense_solve(const CsrMatrix& a, std::vector<double> b) {
+    const int n = a.rows;
+    std::vector<double> d(static_cast<size_t>(n) * n, 0.0);
+    for (int i = 0; i < n; ++i)
+        for (int k = a.row_start[i]; k < a.row_start[i + 1]; ++k)
+            d[static_cast<size_t>(i) * n + a.col[k]] = a.val[k];
+    for (int c = 0; c < n; ++c) {
+        int piv = c;
+        for (int r = c + 1; r < n; ++r)
+            if (std::abs(d[static_cast<size_t>(r) * n + c]) >
+                std::abs(d[static_cast<size_t>(piv) * n + c]))
+                piv = r;
+        for (int k = 0; k < n; ++k)
+            std::swap(d[static_cast<size_t>(c) * n + k], d[static_cast<size_t>(piv) * n + k]);
+        std::swap(b[c], b[piv]);
+        for (int r = c + 1; r < n; ++r) {
+            const double f = d[static_cast<size_t>(r) * n + c] / d[static_cast<size_t>(c) * n + c];
+            if (f == 0) continue;
+            for (int k = c; k < n; ++k)
+                d[static_cast<size_t>(r) * n + k] -= f * d[static_cast<size_t>(c) * n + k];
+            b[r] -= f * b[c];
+        }
+    }
+    std::vector<double> x(n);
+    for (int r = n - 1; r >= 0; --r) {
+        double s = b[r];
+        for (int k = r + 1; k < n; ++k) s -= d[static_cast<size_t>(r) * n + k] * x[k];
+        x[r] = s / d[static_cast<size_t>(r) * n + r];
+    }
+    return x;
+}
+
+double max_relative_error(const std::vector<double>& x, const std::vector<double>& exact) {
+    double e = 0, scale = 0;
+    for (size_t i = 0; i < x.size(); ++i) {
+        e = std::max(e, std::abs(x[i] - exact[i]));
+        scale = std::max(scale, std::abs(exact[i]));
+    }
+    return e / scale;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "the CG (two-level) and the two-right-hand-side Jacobi-CG solve to their tolerance "
+    "on one and two threads, against dense elimination",
+    "[options][pressure]") {
+    // 900 unknowns: above the CG's coarse-level threshold (500), so the two-level
+    // preconditioner and its coarse solve run.
+    const CsrMatrix a = grid_laplacian(30, 0.01);
+    std::vector<double> b(a.rows), b2(a.rows);
+    for (int i = 0; i < a.rows; ++i) {
+        b[i] = std::sin(0.05 * i) + 0.3;
+        b2[i] = std::cos(0.11 * i);
+    }
+    const std::vector<double> exact = dense_solve(a, b), exact2 = dense_solve(a, b2);
+    for (int threads : {1, 2}) {
+        INFO("threads " << threads);
+        SolverSettings ss;
+        ss.tolerance = 1e-10;
+        auto cg = make_pressure_solver(ss, threads);
+        std::vector<double> x(a.rows, 0.0), again(a.rows, 0.0);
+        const SolveReport r = cg->solve(a, b, x);
+        CHECK(r.ok);
+        CHECK(r.iterations > 1);
+        CHECK(r.residual <= 1e-10);
+        CHECK(max_relative_error(x, exact) < 1e-7);
+        // The same solve again: bit-identical (the sums are taken in thread order).
+        REQUIRE(cg->solve(a, b, again).ok);
+        CHECK(again == x);
+
+        JacobiCg2 two(1e-10, 2000, threads);
+        std::vector<double> u(a.rows, 0.0), w(a.rows, 0.0);
+        const SolveReport r2 = two.solve(a, {&b, &b2}, {&u, &w});
+        CHECK(r2.ok);
+        CHECK(r2.residual <= 1e-10);
+        CHECK(max_relative_error(u, exact) < 1e-7);
+        CHECK(max_relative_error(w, exact2) < 1e-7);
+    }
+    // A non-positive diagonal is reported, not solved.
+    CsrMatrix bad = grid_laplacian(3, 0.0);
+    bad.val[0] = -1.0;
+    std::vector<double> rhs(bad.rows, 1.0), u(bad.rows, 0.0), w(bad.rows, 0.0);
+    const SolveReport rb = JacobiCg2(1e-10, 100, 1).solve(bad, {&rhs, &rhs}, {&u, &w});
+    CHECK_FALSE(rb.ok);
+    CHECK(rb.message.find("diagonal") != std::string::npos);
+}
+
+TEST_CASE("the solvers' yielding barrier holds every thread until all have arrived",
+          "[options][pressure]") {
+    // Each phase every thread writes its slot, waits, then reads the others' slots: with a
+    // barrier that let a thread through early it would read a slot of the phase before.
+    const int threads = 2, phases = 2000;
+    YieldBarrier barrier(threads);
+    std::vector<int> slot(threads, -1);
+    std::vector<long> stale(threads, 0);
+    int team = 0;
+#pragma omp parallel num_threads(threads)
+    {
+        const int tid = omp_get_thread_num();
+#pragma omp single
+        team = omp_get_num_threads();
+        if (team == threads)
+            for (int k = 0; k < phases; ++k) {
+                slot[tid] = k;
+                barrier.wait();
+                for (int t = 0; t < threads; ++t) stale[tid] += slot[t] != k;
+                barrier.wait();
+            }
+    }
+    REQUIRE(team == threads);
+    for (int t = 0; t < threads; ++t) CHECK(stale[t] == 0);
 }
 
 TEST_CASE("dynamic stabilization separates a too-close pair to its distance in one step",
