@@ -142,6 +142,9 @@ struct Limits {
     // Bytes the run writes (jobs layer's estimate_output_bytes); 0: no limit. The engine
     // does not check it (it knows no file formats); parse_job does.
     long long max_output_bytes = 0;
+    // The most OpenMP threads a run may use (0: every core): the server's share of the
+    // cores per job. threads = 0 picks within it; a larger positive threads is cut to it.
+    int max_threads = 0;
 };
 
 // A parameter that failed validation: the JSON key and a sentence saying what is wrong.

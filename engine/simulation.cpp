@@ -42,12 +42,15 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
         if (errors) errors->push_back({"kernel", "unknown kernel '" + s.mps.kernel + "'"});
         return false;
     }
-    // A positive threads is honoured at every size. threads = 0 (automatic): a thread per
-    // kAutoParticlesPerThread particles, up to every core the process may use; below that a
-    // second thread's barriers cost more than it computes (measured: docs/performance.md).
-    threads = s.threads > 0 ? s.threads
-                            : std::clamp(static_cast<int>(P.size() / kAutoParticlesPerThread), 1,
-                                         std::max(1, omp_get_num_procs()));
+    // A positive threads is honoured at every size (up to max_threads, the server's share
+    // of the cores, when set). threads = 0 (automatic): a thread per
+    // kAutoParticlesPerThread particles, up to every core the process may use (or
+    // max_threads); below that a second thread's barriers cost more than it computes
+    // (measured: docs/performance.md).
+    const int cap = max_threads > 0 ? max_threads : std::max(1, omp_get_num_procs());
+    threads = s.threads > 0
+                  ? (max_threads > 0 ? std::min(s.threads, max_threads) : s.threads)
+                  : std::clamp(static_cast<int>(P.size() / kAutoParticlesPerThread), 1, cap);
     d = s.dimension;
     l0 = s.particle_spacing;
     re_n = s.mps.radius_number_density * l0;
@@ -298,13 +301,15 @@ std::unique_ptr<Simulation> Simulation::create(const Settings& s, const Limits& 
         if (errors) *errors = std::move(e);
         return nullptr;
     }
-    return create_from(s, build_scenario(s), errors);
+    return create_from(s, build_scenario(s), errors, limits.max_threads);
 }
 
 std::unique_ptr<Simulation> Simulation::create_from(const Settings& s, Particles particles,
-                                                    std::vector<FieldError>* errors) {
+                                                    std::vector<FieldError>* errors,
+                                                    int max_threads) {
     auto impl = std::make_unique<Impl>();
     impl->s = s;
+    impl->max_threads = max_threads;
     impl->P = std::move(particles);
     if (!impl->init(errors)) return nullptr;
     return std::unique_ptr<Simulation>(new Simulation(std::move(impl)));
@@ -318,6 +323,9 @@ bool Simulation::finished() const {
 }
 double Simulation::time() const {
     return impl_->t;
+}
+int Simulation::threads() const {
+    return impl_->threads;
 }
 long Simulation::step_count() const {
     return impl_->steps;

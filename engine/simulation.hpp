@@ -48,7 +48,8 @@ public:
                                               std::vector<FieldError>* errors);
     // Builds from given particles (tests): walls, dummies and fluid as the caller lays them.
     static std::unique_ptr<Simulation> create_from(const Settings& s, Particles particles,
-                                                   std::vector<FieldError>* errors);
+                                                   std::vector<FieldError>* errors,
+                                                   int max_threads = 0);
     ~Simulation();
     Simulation(const Simulation&) = delete;
     Simulation& operator=(const Simulation&) = delete;
@@ -60,6 +61,8 @@ public:
 
     double time() const;
     long step_count() const;
+    // The OpenMP threads the run uses (Settings::threads, or the automatic choice, capped).
+    int threads() const;
     double last_dt() const;
     // Courant-limited steps are never violated; with a fixed time.dt this counts the steps
     // whose C or viscous number exceeded the limits, and the largest C seen.

@@ -46,6 +46,7 @@ struct Simulation::Impl {
     Settings s;
     Particles P;
     int threads = 1;
+    int max_threads = 0;  // Limits::max_threads (0: no cap)
     int d = 2;
     double l0 = 0;
     const Kernel* kernel = nullptr;

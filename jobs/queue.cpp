@@ -105,8 +105,7 @@ CreateOutcome JobQueue::submit(const std::vector<Settings>& runs, long max_queue
     std::vector<NewJob> jobs;
     long long bytes = 0;
     for (std::size_t i = 0; i < runs.size(); ++i) {
-        Settings s = runs[i];
-        s.threads = config_.threads_per_job;
+        Settings s = runs[i];  // threads as asked (0: automatic), capped when run
         const long long estimate = estimate_output_bytes(s);
         bytes += estimate;
         jobs.push_back({settings_to_json(s, -1), PointColumns::of(s.output),
@@ -322,7 +321,6 @@ void JobQueue::run_job(const JobRecord& job, const std::shared_ptr<std::atomic<b
         return;
     }
     Settings settings = parsed.settings;
-    settings.threads = config_.threads_per_job;
     Storage* storage = config_.storage;
     if (storage) {
         const std::string refused = storage->refuse_new(estimate_output_bytes(settings));
@@ -398,7 +396,11 @@ void JobQueue::run_job(const JobRecord& job, const std::shared_ptr<std::atomic<b
         return {};
     };
 
-    const RunOutcome outcome = run_to_folder(settings, no_limits(), dir, hooks);
+    // The job's threads: its own value, or the engine's automatic choice, never more than
+    // the worker's share of the cores (threads_per_job).
+    Limits run_limits = no_limits();
+    run_limits.max_threads = config_.threads_per_job;
+    const RunOutcome outcome = run_to_folder(settings, run_limits, dir, hooks);
     flush();
     if (storage) storage->add(folder_bytes(dir) - reported);  // what is really there now
     if (stopping_ && !cancel->load()) {  // shut down, not cancelled: run it again later

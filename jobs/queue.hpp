@@ -33,9 +33,10 @@
 namespace mps::jobs {
 
 struct QueueConfig {
-    std::string jobs_dir;        // each job runs in jobs_dir/<id>/
-    int workers = 1;             // simultaneous jobs
-    int threads_per_job = 1;     // Settings::threads of each run (workers * threads <= cores)
+    std::string jobs_dir;  // each job runs in jobs_dir/<id>/
+    int workers = 1;       // simultaneous jobs
+    int threads_per_job =
+        1;  // the most threads a run may use (Limits::max_threads; workers * threads <= cores)
     int nice = 10;               // added to the worker threads' nice value (0: unchanged)
     Storage* storage = nullptr;  // disk budgets (none when null)
     double max_job_seconds = 0;  // wall time a run may take (0: no limit)
@@ -63,9 +64,10 @@ public:
     // Stops every worker; jobs they were running go back to `queued`. Idempotent.
     void stop();
 
-    // Queues one job per settings (threads set to threads_per_job), with the study row
-    // when given, all or nothing; QueueFull when more than max_queued would be queued;
-    // Full (with *why) when the storage budget cannot take their estimated output.
+    // Queues one job per settings (threads as asked, capped at threads_per_job when run),
+    // with the study row when given, all or nothing; QueueFull when more than max_queued
+    // would be queued; Full (with *why) when the storage budget cannot take their
+    // estimated output.
     CreateOutcome submit(const std::vector<Settings>& runs, long max_queued,
                          std::vector<JobRecord>* created,
                          const std::optional<StudyRecord>& study = std::nullopt,

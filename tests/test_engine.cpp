@@ -5,6 +5,7 @@
 //
 // Resolutions are coarse so the whole file runs in seconds; every tolerance comes with the
 // value measured when it was set (comments "measured: ...").
+#include <omp.h>
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -356,6 +357,30 @@ TEST_CASE("the same input gives bit-identical results", "[determinism]") {
             CHECK(steps > 50);
             CHECK(a->stability().stable);
         }
+}
+
+TEST_CASE("threads: honoured at every size, automatic by size, capped by Limits::max_threads",
+          "[determinism]") {
+    auto threads_of = [](double l0, int threads, int max_threads) {
+        Settings s = dam_break(l0, 0.01);
+        s.threads = threads;
+        Limits limits;
+        limits.max_threads = max_threads;
+        std::vector<FieldError> errors;
+        auto sim = Simulation::create(s, limits, &errors);
+        REQUIRE(sim);
+        return sim->threads();
+    };
+    const int cores = std::max(1, omp_get_num_procs());
+    // 1,632 particles (L/20): a given count is honoured (it was forced to 1 below 3,000).
+    CHECK(threads_of(0.0073, 2, 0) == 2);
+    // Automatic: a thread per 4,000 particles, up to the cores.
+    CHECK(threads_of(0.0073, 0, 0) == 1);
+    CHECK(threads_of(0.0025, 0, 0) == std::min(2, cores));  // 9,154 particles
+    // The server's cap: the automatic choice within it, a larger request cut to it.
+    CHECK(threads_of(0.0025, 0, 1) == 1);
+    CHECK(threads_of(0.0073, 4, 2) == 2);
+    CHECK(threads_of(0.0073, 1, 2) == 1);
 }
 
 // ---- 6. instability detection and the end time -----------------------------------------
