@@ -108,13 +108,9 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
     // time.viscous_scheme = auto: implicit under an eddy viscosity, whose explicit limit
     // would need up to 30 sub-steps; laminar water's explicit term costs less than a solve
     // (measured: docs/performance.md).
-    {
-        const TurbulenceModel m = s.turbulence.model;
-        const bool eddy = m == TurbulenceModel::Constant || m == TurbulenceModel::MixingLength ||
-                          m == TurbulenceModel::Smagorinsky;
-        implicit_viscous = s.time.viscous_scheme == ViscousScheme::Implicit ||
-                           (s.time.viscous_scheme == ViscousScheme::Auto && eddy);
-    }
+    implicit_viscous =
+        s.time.viscous_scheme == ViscousScheme::Implicit ||
+        (s.time.viscous_scheme == ViscousScheme::Auto && has_eddy_viscosity(s.turbulence.model));
     if (implicit_viscous)
         viscous_solver =
             std::make_unique<JacobiCg2>(kViscousTolerance, kViscousMaxIterations, threads);

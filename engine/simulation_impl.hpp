@@ -144,6 +144,7 @@ struct Simulation::Impl {
     void surface_tension();
     void predict(double dt);
     bool implicit_viscosity(double dt);
+    void size_rows(const std::vector<int>& row_of, int m, CsrMatrix& M) const;
     // nu_ij of the velocity Laplacian (docs/method.md section 6), nui = nu_i + nu_t,i.
     double nu_pair(int i, int j, double nui) const {
         if (!is_fluid(P.kind[j])) return nui;  // a wall at rest takes i's own value

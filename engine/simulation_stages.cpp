@@ -143,23 +143,7 @@ bool Simulation::Impl::implicit_viscosity(double dt) {
     for (int i = 0; i < n; ++i) viscous_row[i] = is_fluid(P.kind[i]) && active[i] ? m++ : -1;
     const std::vector<int>& nb = grid.index();
     const double re2 = re_l * re_l;
-    Av.rows = m;
-    Av.row_start.assign(m + 1, 0);
-#pragma omp parallel for schedule(static) num_threads(threads)
-    for (int i = 0; i < n; ++i) {
-        if (viscous_row[i] < 0) continue;
-        int count = 1;
-        for (int k = grid.begin(i); k < grid.end(i); ++k) {
-            const int j = nb[k];
-            if (j == i || viscous_row[j] < 0) continue;
-            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
-            if (dx * dx + dz * dz < re2) ++count;
-        }
-        Av.row_start[viscous_row[i] + 1] = count;
-    }
-    for (int r = 0; r < m; ++r) Av.row_start[r + 1] += Av.row_start[r];
-    Av.col.resize(Av.row_start[m]);
-    Av.val.resize(Av.row_start[m]);
+    size_rows(viscous_row, m, Av);
     bv.resize(m);
     xv.resize(m);
     const double h = dt * lap_coef;
@@ -173,7 +157,7 @@ bool Simulation::Impl::implicit_viscosity(double dt) {
         double sum = 0;
         for (int k = grid.begin(i); k < grid.end(i); ++k) {
             const int j = nb[k];
-            if (j == i || !active[j]) continue;
+            if (!active[j]) continue;
             const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
             const double r2 = dx * dx + dz * dz;
             if (r2 >= re2) continue;
@@ -322,30 +306,39 @@ void Simulation::Impl::surface_tension() {
     young_laplace.compute(P, active, grid, s.surface_tension.sigma, threads, jump, outer_layer);
 }
 
+// Pass 1 of a Laplacian-shaped CSR matrix (the pressure equation, the implicit viscous
+// term): row row_of[i] >= 0 of particle i holds the diagonal and each neighbour j with
+// row_of[j] >= 0 within re_l. Sizes row_start, col and val for the m rows.
+void Simulation::Impl::size_rows(const std::vector<int>& row_of, int m, CsrMatrix& M) const {
+    const int n = static_cast<int>(P.size());
+    const std::vector<int>& nb = grid.index();
+    const double re2 = re_l * re_l;
+    M.rows = m;
+    M.row_start.assign(m + 1, 0);
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (int i = 0; i < n; ++i) {
+        if (row_of[i] < 0) continue;
+        int count = 1;
+        for (int k = grid.begin(i); k < grid.end(i); ++k) {
+            const int j = nb[k];
+            if (row_of[j] < 0) continue;
+            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
+            if (dx * dx + dz * dz < re2) ++count;
+        }
+        M.row_start[row_of[i] + 1] = count;
+    }
+    for (int r = 0; r < m; ++r) M.row_start[r + 1] += M.row_start[r];
+    M.col.resize(M.row_start[m]);
+    M.val.resize(M.row_start[m]);
+}
+
 // Step 4a: the pressure equation's rows, one per non-Dirichlet fluid or wall particle.
 void Simulation::Impl::assemble(double dt) {
     const int n = static_cast<int>(P.size());
     int m = 0;
     for (int i = 0; i < n; ++i) unknown[i] = dirichlet[i] ? -1 : m++;
     const std::vector<int>& nb = grid.index();
-    A.rows = m;
-    A.row_start.assign(m + 1, 0);
-    // Pass 1: row lengths (the diagonal plus unknown neighbours within re_l).
-#pragma omp parallel for schedule(static) num_threads(threads)
-    for (int i = 0; i < n; ++i) {
-        if (unknown[i] < 0) continue;
-        int count = 1;
-        for (int k = grid.begin(i); k < grid.end(i); ++k) {
-            const int j = nb[k];
-            if (unknown[j] < 0) continue;
-            const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
-            if (dx * dx + dz * dz < re_l * re_l) ++count;
-        }
-        A.row_start[unknown[i] + 1] = count;
-    }
-    for (int r = 0; r < m; ++r) A.row_start[r + 1] += A.row_start[r];
-    A.col.resize(A.row_start[m]);
-    A.val.resize(A.row_start[m]);
+    size_rows(unknown, m, A);  // pass 1
     b.resize(m);
     xsol.resize(m);
     const double n0 = lat.n0_number_density;

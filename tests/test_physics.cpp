@@ -55,6 +55,33 @@ bool interior(const Particles& p, size_t i) {
     return p.x[i] > m && p.x[i] < kNx * kL0 - m && p.z[i] > m && p.z[i] < kNz * kL0 - m;
 }
 
+// The free block with u = 0.1 m/s profile(z / H), gravity off, nu + nu_t = nu, run with
+// a fixed dt to kDecayEnd: the kinetic energy left (a fraction of the start) and the most
+// viscous sub-steps a step took.
+constexpr double kDecayEnd = 0.04;  // s
+struct Decay {
+    double energy_left = 0;
+    int substeps = 0;
+};
+template <class Profile>
+Decay shear_decay(double nu, double dt, ViscousScheme scheme, Profile profile) {
+    Settings s = block_settings(TurbulenceModel::Constant);
+    s.turbulence.eddy_viscosity = nu - 1e-6;  // plus the particles' molecular 1e-6
+    s.time.end = kDecayEnd;
+    s.time.dt = dt;
+    s.time.viscous_scheme = scheme;
+    Particles p = shear_block(0.0);
+    const double depth = kNz * kL0;
+    for (size_t i = 0; i < p.size(); ++i) p.u[i] = 0.1 * profile(p.z[i] / depth);
+    std::vector<FieldError> errors;
+    auto sim = Simulation::create_from(s, std::move(p), &errors);
+    REQUIRE(sim);
+    const double e0 = sim->measure().kinetic_energy;
+    while (sim->step()) {}
+    REQUIRE(sim->stability().stable);
+    return {sim->measure().kinetic_energy / e0, sim->max_viscous_substeps()};
+}
+
 std::unique_ptr<Simulation> one_step(const Settings& s, Particles p) {
     std::vector<FieldError> errors;
     auto sim = Simulation::create_from(s, std::move(p), &errors);
@@ -152,26 +179,12 @@ TEST_CASE(
     // sub-steps (explicit diffusion at 5x its limit would blow up); its kinetic energy
     // after 0.04 s (0.82 of the start) must match the 2e-4 s run's.
     const double nu = 0.05, limit = 0.1 * kL0 * kL0 / nu;
-    auto run = [&](double dt, int* substeps) {
-        Settings s = block_settings(TurbulenceModel::Constant);
-        s.turbulence.eddy_viscosity = nu - 1e-6;  // plus the particles' molecular 1e-6
-        s.time.end = 0.04;
-        s.time.dt = dt;
-        s.time.viscous_scheme = ViscousScheme::Explicit;  // auto would be implicit here
-        Particles p = shear_block(0.0);
-        const double depth = kNz * kL0;
-        for (size_t i = 0; i < p.size(); ++i) p.u[i] = 0.1 * std::sin(M_PI * p.z[i] / depth);
-        std::vector<FieldError> errors;
-        auto sim = Simulation::create_from(s, std::move(p), &errors);
-        REQUIRE(sim);
-        const double e0 = sim->measure().kinetic_energy;
-        while (sim->step()) {}
-        REQUIRE(sim->stability().stable);
-        *substeps = sim->max_viscous_substeps();
-        return sim->measure().kinetic_energy / e0;
-    };
-    int sub_big = 0, sub_small = 0;
-    const double big = run(5 * limit, &sub_big), small = run(limit, &sub_small);
+    // Explicit: auto would be implicit under this eddy viscosity.
+    auto sine = [](double zeta) { return std::sin(M_PI * zeta); };
+    const Decay big_run = shear_decay(nu, 5 * limit, ViscousScheme::Explicit, sine);
+    const Decay small_run = shear_decay(nu, limit, ViscousScheme::Explicit, sine);
+    const int sub_big = big_run.substeps, sub_small = small_run.substeps;
+    const double big = big_run.energy_left, small = small_run.energy_left;
     INFO("kinetic energy left: " << big << " (5x the limit) vs " << small << " (the limit)");
     CHECK(sub_big == 5);
     CHECK(sub_small == 1);
@@ -190,35 +203,18 @@ TEST_CASE(
     // (the discrete Laplacian, lattice and free edges included: 3 to 6 % above the
     // analytic value). An unstable explicit step at 5x would blow up instead.
     const double nu = 0.05, limit = 0.1 * kL0 * kL0 / nu, depth = kNz * kL0;
-    const double k2 = (M_PI / depth) * (M_PI / depth), t_end = 0.04;
-    auto run = [&](double dt, ViscousScheme scheme, int* substeps) {
-        Settings s = block_settings(TurbulenceModel::Constant);
-        s.turbulence.eddy_viscosity = nu - 1e-6;  // plus the particles' molecular 1e-6
-        s.time.end = t_end;
-        s.time.dt = dt;
-        s.time.viscous_scheme = scheme;
-        Particles p = shear_block(0.0);
-        for (size_t i = 0; i < p.size(); ++i) p.u[i] = 0.1 * std::cos(M_PI * p.z[i] / depth);
-        std::vector<FieldError> errors;
-        auto sim = Simulation::create_from(s, std::move(p), &errors);
-        REQUIRE(sim);
-        const double e0 = sim->measure().kinetic_energy;
-        while (sim->step()) {}
-        REQUIRE(sim->stability().stable);
-        *substeps = sim->max_viscous_substeps();
-        return sim->measure().kinetic_energy / e0;
-    };
+    const double k2 = (M_PI / depth) * (M_PI / depth), t_end = kDecayEnd;
+    auto cosine = [](double zeta) { return std::cos(M_PI * zeta); };
     const double exact = std::exp(-2 * nu * k2 * t_end);
     for (double factor : {1.0, 5.0, 25.0}) {
-        int sub = 0;
-        const double dt = factor * limit;
-        const double implicit = run(dt, ViscousScheme::Implicit, &sub);
+        const Decay r = shear_decay(nu, factor * limit, ViscousScheme::Implicit, cosine);
+        const double implicit = r.energy_left;
         INFO(factor << "x the limit: kinetic energy left " << implicit << ", analytic " << exact);
-        CHECK(sub == 1);
+        CHECK(r.substeps == 1);
         CHECK(implicit == Approx(exact).epsilon(0.08));
     }
-    int sub = 0;
-    const double explicit_small = run(limit, ViscousScheme::Explicit, &sub);
+    const double explicit_small =
+        shear_decay(nu, limit, ViscousScheme::Explicit, cosine).energy_left;
     INFO("explicit at the limit: " << explicit_small << ", analytic " << exact);
     CHECK(explicit_small == Approx(exact).epsilon(0.05));
 }

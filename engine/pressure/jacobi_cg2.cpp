@@ -1,18 +1,12 @@
 // engine/pressure/jacobi_cg2.cpp: see jacobi_cg2.hpp.
 #include "engine/pressure/jacobi_cg2.hpp"
 
-#include "engine/pressure/yield_barrier.hpp"
-
-#include <omp.h>
+#include "engine/pressure/row_team.hpp"
 
 #include <cmath>
 #include <string>
 
 namespace mps {
-
-namespace {
-constexpr int kStride = 16;  // doubles per thread's partial sums (their own cache lines)
-}
 
 SolveReport JacobiCg2::solve(const CsrMatrix& a, const std::array<const std::vector<double>*, 2>& b,
                              const std::array<std::vector<double>*, 2>& x) {
@@ -29,35 +23,17 @@ SolveReport JacobiCg2::solve(const CsrMatrix& a, const std::array<const std::vec
         p_[c].resize(n);
         q_[c].resize(n);
     }
-    partial_.assign(static_cast<size_t>(threads_) * kStride, 0.0);
     const int* rs = a.row_start.data();
     const int* col = a.col.data();
     const double* val = a.val.data();
-    double* part = partial_.data();
-    YieldBarrier barrier(threads_);
+    TeamSums sums(threads_, partial_);
     std::array<double, 2> bb_out{0, 0}, rr_out{0, 0};
     int it_out = 0;
     bool bad_out = false;
 #pragma omp parallel num_threads(threads_)
     {
-        const int nt = omp_get_num_threads(), tid = omp_get_thread_num();
-        const int lo = static_cast<int>(static_cast<long>(n) * tid / nt);
-        const int hi = static_cast<int>(static_cast<long>(n) * (tid + 1) / nt);
-        double* mine = part + static_cast<size_t>(tid) * kStride;
-        // The yielding barrier needs the whole team it was made for; a smaller team (the
-        // runtime may give fewer threads) uses OpenMP's.
-        auto sync = [&] {
-            if (nt == threads_) {
-                barrier.wait();
-            } else {
-#pragma omp barrier
-            }
-        };
-        auto total = [&](int slot) {
-            double t = 0;
-            for (int k = 0; k < nt; ++k) t += part[static_cast<size_t>(k) * kStride + slot];
-            return t;
-        };
+        RowTeam team(sums, n);
+        const int lo = team.lo(), hi = team.hi();
         const double *b0 = b[0]->data(), *b1 = b[1]->data();
         double *x0 = x[0]->data(), *x1 = x[1]->data();
         double *r0 = r_[0].data(), *r1 = r_[1].data(), *z0 = z_[0].data(), *z1 = z_[1].data();
@@ -85,15 +61,15 @@ SolveReport JacobiCg2::solve(const CsrMatrix& a, const std::array<const std::vec
             s[4] += r0[i] * z0[i];
             s[5] += r1[i] * z1[i];
         }
-        for (int k = 0; k < 7; ++k) mine[k] = s[k];
-        sync();
-        double bb[2] = {total(0), total(1)}, rr[2] = {total(2), total(3)};
-        double rz[2] = {total(4), total(5)};
-        const bool bad = total(6) > 0;
+        for (int k = 0; k < 7; ++k) team.mine(k) = s[k];
+        team.sync();
+        double bb[2] = {team.total(0), team.total(1)}, rr[2] = {team.total(2), team.total(3)};
+        double rz[2] = {team.total(4), team.total(5)};
+        const bool bad = team.total(6) > 0;
         double target[2];
         for (int c = 0; c < 2; ++c) target[c] = tol_ * tol_ * (bb[c] > 0 ? bb[c] : 1.0);
         int it = 0;
-        sync();
+        team.sync();
         while (!bad && it < max_it_ && std::isfinite(rr[0] + rr[1]) &&
                (rr[0] > target[0] || rr[1] > target[1])) {
             const bool on0 = rr[0] > target[0], on1 = rr[1] > target[1];
@@ -110,11 +86,11 @@ SolveReport JacobiCg2::solve(const CsrMatrix& a, const std::array<const std::vec
                 pq0 += p0[i] * s0;
                 pq1 += p1[i] * s1;
             }
-            mine[0] = pq0;
-            mine[1] = pq1;
-            sync();
-            const double alpha0 = on0 ? rz[0] / total(0) : 0.0;
-            const double alpha1 = on1 ? rz[1] / total(1) : 0.0;
+            team.mine(0) = pq0;
+            team.mine(1) = pq1;
+            team.sync();
+            const double alpha0 = on0 ? rz[0] / team.total(0) : 0.0;
+            const double alpha1 = on1 ? rz[1] / team.total(1) : 0.0;
             // x, r, z; slots 2-3 |r|^2, 4-5 r.z.
             double t[4] = {0, 0, 0, 0};
             for (int i = lo; i < hi; ++i) {
@@ -129,20 +105,20 @@ SolveReport JacobiCg2::solve(const CsrMatrix& a, const std::array<const std::vec
                 t[2] += r0[i] * z0[i];
                 t[3] += r1[i] * z1[i];
             }
-            for (int k = 0; k < 4; ++k) mine[2 + k] = t[k];
-            sync();
-            const double rz0 = total(4), rz1 = total(5);
+            for (int k = 0; k < 4; ++k) team.mine(2 + k) = t[k];
+            team.sync();
+            const double rz0 = team.total(4), rz1 = team.total(5);
             const double beta0 = on0 ? rz0 / rz[0] : 0.0, beta1 = on1 ? rz1 / rz[1] : 0.0;
-            if (on0) rr[0] = total(2), rz[0] = rz0;
-            if (on1) rr[1] = total(3), rz[1] = rz1;
+            if (on0) rr[0] = team.total(2), rz[0] = rz0;
+            if (on1) rr[1] = team.total(3), rz[1] = rz1;
             for (int i = lo; i < hi; ++i) {
                 if (on0) p0[i] = z0[i] + beta0 * p0[i];
                 if (on1) p1[i] = z1[i] + beta1 * p1[i];
             }
             ++it;
-            sync();
+            team.sync();
         }
-        if (tid == 0) {
+        if (team.first()) {
             bb_out = {bb[0], bb[1]};
             rr_out = {rr[0], rr[1]};
             it_out = it;

@@ -3,9 +3,8 @@
 #include "engine/pressure/pressure_solver.hpp"
 
 #include "engine/pressure/jacobi_sweeps.hpp"
-#include "engine/pressure/yield_barrier.hpp"
+#include "engine/pressure/row_team.hpp"
 
-#include <omp.h>
 #include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
@@ -68,34 +67,16 @@ public:
         // per-thread partials in thread order (bit-identical from run to run). A CG
         // iteration has five barriers: after q = A p, after the update of r, after the
         // coarse solve, after z, after p (docs/performance.md, "Shared cores").
-        const int threads = threads_;
-        partial_.assign(static_cast<size_t>(threads) * kStride, 0.0);
-        double* part = partial_.data();
-        YieldBarrier barrier(threads);
+        TeamSums sums(threads_, partial_);
         double bb = 0, rr = 0;
         int it = 0;
         bool bad_diagonal = false;
-#pragma omp parallel num_threads(threads)
+#pragma omp parallel num_threads(threads_)
         {
-            const int nt = omp_get_num_threads(), tid = omp_get_thread_num();
-            const int lo = static_cast<int>(static_cast<long>(n) * tid / nt);
-            const int hi = static_cast<int>(static_cast<long>(n) * (tid + 1) / nt);
-            double* mine = part + static_cast<size_t>(tid) * kStride;
-            // The yielding barrier needs the whole team it was made for; a smaller team
-            // (the runtime may give fewer threads) uses OpenMP's.
-            auto sync = [&] {
-                if (nt == threads) {
-                    barrier.wait();
-                } else {
-#pragma omp barrier
-                }
-            };
-            auto total = [&](int slot) {
-                double t = 0;
-                for (int k = 0; k < nt; ++k) t += part[static_cast<size_t>(k) * kStride + slot];
-                return t;
-            };
-            // r = b - A x.
+            RowTeam team(sums, n);
+            const int lo = team.lo(), hi = team.hi();
+            // r = b - A x. Slots: 0 |b|^2, 1 |r|^2, 2 a bad diagonal, 3 r.z; in the
+            // iterations 4 p.q, 5 |r|^2, 6 r.z.
             double l_bb = 0, l_rr = 0, l_bad = 0;
             for (int i = lo; i < hi; ++i) {
                 double ax = 0, d = 0;
@@ -109,31 +90,30 @@ public:
                 l_bb += b[i] * b[i];
                 l_rr += r_[i] * r_[i];
             }
-            mine[0] = l_bb;
-            mine[1] = l_rr;
-            mine[2] = l_bad;
-            sync();
-            const double my_bb = total(0);
-            double my_rr = total(1);
-            const bool bad = total(2) > 0;
+            team.mine(0) = l_bb;
+            team.mine(1) = l_rr;
+            team.mine(2) = l_bad;
+            team.sync();
+            const double my_bb = team.total(0);
+            double my_rr = team.total(1);
+            const bool bad = team.total(2) > 0;
             // z = M^-1 r, p = z.
-            if (tid == 0) coarse_correction(two_level);
-            sync();
+            if (team.first()) coarse_correction(two_level);
+            team.sync();
             double l_rz = 0;
             for (int i = lo; i < hi; ++i) {
                 z_[i] = inv_diag_[i] * r_[i] + (two_level ? ec_[agg_[i]] : 0.0);
                 p_[i] = z_[i];
                 l_rz += r_[i] * z_[i];
             }
-            mine[3] = l_rz;
-            sync();
-            double rz = total(3);
+            team.mine(3) = l_rz;
+            team.sync();
+            double rz = team.total(3);
             const double target2 = tol * tol * (my_bb > 0 ? my_bb : 1.0);
             int my_it = 0;
-            int slot = 0;  // alternates between two sets of slots: no reuse race
+            // Each slot is read between the barrier after its write and the next barrier,
+            // and written again only after the iteration's last barrier.
             while (my_rr > target2 && my_it < max_it && std::isfinite(my_rr) && !bad) {
-                const int s0 = 4 + 3 * slot;
-                slot ^= 1;
                 double l_pq = 0;
                 for (int i = lo; i < hi; ++i) {
                     double sum = 0;
@@ -141,35 +121,35 @@ public:
                     q_[i] = sum;
                     l_pq += p_[i] * sum;
                 }
-                mine[s0] = l_pq;
-                sync();
-                const double alpha = rz / total(s0);
+                team.mine(4) = l_pq;
+                team.sync();
+                const double alpha = rz / team.total(4);
                 double l_rr_new = 0;
                 for (int i = lo; i < hi; ++i) {
                     x[i] += alpha * p_[i];
                     r_[i] -= alpha * q_[i];
                     l_rr_new += r_[i] * r_[i];
                 }
-                mine[s0 + 1] = l_rr_new;
-                sync();
-                if (tid == 0) coarse_correction(two_level);
-                sync();
+                team.mine(5) = l_rr_new;
+                team.sync();
+                if (team.first()) coarse_correction(two_level);
+                team.sync();
                 double l_rz_new = 0;
                 for (int i = lo; i < hi; ++i) {
                     z_[i] = inv_diag_[i] * r_[i] + (two_level ? ec_[agg_[i]] : 0.0);
                     l_rz_new += r_[i] * z_[i];
                 }
-                mine[s0 + 2] = l_rz_new;
-                sync();
-                const double rz_new = total(s0 + 2);
+                team.mine(6) = l_rz_new;
+                team.sync();
+                const double rz_new = team.total(6);
                 const double beta = rz_new / rz;
                 for (int i = lo; i < hi; ++i) p_[i] = z_[i] + beta * p_[i];
                 rz = rz_new;
-                my_rr = total(s0 + 1);
+                my_rr = team.total(5);
                 ++my_it;
-                sync();
+                team.sync();
             }
-            if (tid == 0) {
+            if (team.first()) {
                 bb = my_bb;
                 rr = my_rr;
                 it = my_it;
@@ -190,7 +170,6 @@ public:
 
 private:
     static constexpr int kCoarseMin = 500;
-    static constexpr int kStride = 16;  // doubles per thread's partial sums (own cache lines)
 
     // Aggregates: a node whose neighbours are all still free takes them all; nodes left
     // over join a neighbouring aggregate (or stand alone). Then A_c = P^T A P.

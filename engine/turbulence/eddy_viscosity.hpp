@@ -41,4 +41,10 @@ inline bool needs_velocity_gradient(TurbulenceModel m) {
     return m == TurbulenceModel::MixingLength || m == TurbulenceModel::Smagorinsky;
 }
 
+// The closures that add an eddy viscosity nu_t (the ones time.viscous_scheme = auto
+// integrates implicitly).
+inline bool has_eddy_viscosity(TurbulenceModel m) {
+    return m == TurbulenceModel::Constant || needs_velocity_gradient(m);
+}
+
 }  // namespace mps
