@@ -120,6 +120,9 @@ struct Settings {
     PhaseSet phases = PhaseSet::Water;       // phases: "water" | "water-air"
     int dimension = 2;                       // dimension: only 2 for now
     int threads = 0;  // threads: 0 automatic (a thread per 4,000 particles, up to every core)
+    // Engine only, not a job parameter: every this many steps the particles are re-sorted
+    // in memory by grid cell (Simulation::particles() keeps the built order); 0: never.
+    int reorder_steps = 100;
     GeometrySettings geometry;
     FluidSettings fluid;
     TurbulenceSettings turbulence;

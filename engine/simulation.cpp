@@ -25,6 +25,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -82,6 +83,8 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
     search_radius = std::max({re_n, re_g, re_l}) + skin;
 
     const size_t n = P.size();
+    id.resize(n);
+    for (size_t i = 0; i < n; ++i) id[i] = static_cast<int>(i);
     active.assign(n, 1);
     u_star.assign(n, 0);
     w_star.assign(n, 0);
@@ -145,7 +148,7 @@ double Simulation::Impl::mechanical_energy() const {
 double Simulation::Impl::choose_time_step() {
     double umax = 0, numax = 0;
     const long n = static_cast<long>(P.size());
-#pragma omp parallel for reduction(max : umax, numax) schedule(static) num_threads(threads)
+#pragma omp parallel for reduction(max : umax, numax) schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         if (!is_fluid(P.kind[i]) || !active[i]) continue;
         umax = std::max(umax, std::hypot(P.u[i], P.w[i]));
@@ -201,7 +204,7 @@ void Simulation::Impl::refresh_neighbours() {
     if (!rebuild) {
         double maxd2 = 0;
         const long nl = static_cast<long>(n);
-#pragma omp parallel for reduction(max : maxd2) schedule(static) num_threads(threads)
+#pragma omp parallel for reduction(max : maxd2) schedule(dynamic, 256) num_threads(threads)
         for (long i = 0; i < nl; ++i) {
             if (!is_fluid(P.kind[i]) || !active[i]) continue;
             const double dx = P.x[i] - x_built[i], dz = P.z[i] - z_built[i];
@@ -223,6 +226,91 @@ void Simulation::Impl::refresh_neighbours() {
     grid_stale = false;
 }
 
+// Particles re-sorted in memory by cell (Settings::reorder_steps), so that the neighbours
+// a stage reads stay close in memory as the flow mixes them (docs/performance.md). Every
+// array that carries a particle's state from one step to the next moves with it; the
+// scratch arrays are rewritten before they are read. The physics is the same; sums over
+// neighbours then run in another order, so the last bits of a result differ from a run
+// that keeps the built order.
+void Simulation::Impl::reorder_by_cell() {
+    const size_t n = P.size();
+    // Cells of side l0 over the box the grid covers (row-major, x fastest): the lattice's
+    // own row-by-row order while the particles sit on it; the particles outside the box
+    // last. A counting sort, stable. Cells grow where a large, mostly empty tank would
+    // need far more of them than particles (as the neighbour grid's do).
+    const double lo = -8 * l0, xhi = s.geometry.tank_length + 8 * l0;
+    double h = l0;
+    long nx = 0, nz = 0;
+    do {
+        nx = static_cast<long>((xhi - lo) / h) + 1;
+        nz = static_cast<long>((escape_ceiling - lo) / h) + 1;
+        h *= 2;
+    } while (static_cast<double>(nx) * static_cast<double>(nz) > 16.0 * n + 4096.0);
+    h /= 2;
+    const long outside = nx * nz;  // one bin after the cells for everything else
+    gather_i.assign(n, 0);
+    cell_count.assign(outside + 2, 0);
+    for (size_t i = 0; i < n; ++i) {
+        const double cx = (P.x[i] - lo) / h, cz = (P.z[i] - lo) / h;
+        const bool inside = active[i] && cx >= 0 && cx < nx && cz >= 0 && cz < nz;
+        const long c = inside ? static_cast<long>(cz) * nx + static_cast<long>(cx) : outside;
+        gather_i[i] = static_cast<int>(c);
+        ++cell_count[c + 1];
+    }
+    // Sorted already, near enough: few particles out of cell order (a descent of the key
+    // from one particle to the next); the particles on the lattice have none.
+    long descents = 0;
+    for (size_t i = 1; i < n; ++i) descents += gather_i[i] < gather_i[i - 1];
+    if (descents < kReorderDescents * static_cast<double>(n)) return;
+    for (long c = 0; c <= outside; ++c) cell_count[c + 1] += cell_count[c];
+    perm.resize(n);
+    for (size_t i = 0; i < n; ++i) perm[cell_count[gather_i[i]]++] = static_cast<int>(i);
+    bool identity = true;
+    for (size_t k = 0; k < n && identity; ++k) identity = perm[k] == static_cast<int>(k);
+    if (identity) return;
+    // v[k] = v[perm[k]] through a buffer that is swapped in (no allocation once grown).
+    auto gather = [&](auto& v, auto& buffer) {
+        if (v.size() != n) return;  // an array a disabled feature never sized
+        buffer.resize(n);
+        for (size_t k = 0; k < n; ++k) buffer[k] = v[perm[k]];
+        v.swap(buffer);
+    };
+    for (std::vector<double>* v :
+         {&P.x, &P.z, &P.u, &P.w, &P.p, &P.n, &P.nu_t, &P.rho, &P.nu, &rho_s, &jump})
+        gather(*v, gather_d);
+    for (std::vector<std::uint8_t>* v : {&P.flags, &active, &dirichlet, &outer_layer})
+        gather(*v, gather_b);
+    gather(id, gather_i);
+    gather(P.kind, gather_k);
+    reordered = true;
+    grid_stale = true;
+    refresh_neighbours();
+}
+
+// The particles in the order the run was built in (what particles() returns).
+const Particles& Simulation::Impl::built_order() const {
+    if (!reordered) return P;
+    if (view_step == steps) return view;
+    const size_t n = P.size();
+    auto scatter = [&](const auto& from, auto& to) {
+        to.resize(n);
+        for (size_t i = 0; i < n; ++i) to[id[i]] = from[i];
+    };
+    scatter(P.x, view.x);
+    scatter(P.z, view.z);
+    scatter(P.u, view.u);
+    scatter(P.w, view.w);
+    scatter(P.p, view.p);
+    scatter(P.n, view.n);
+    scatter(P.nu_t, view.nu_t);
+    scatter(P.rho, view.rho);
+    scatter(P.nu, view.nu);
+    scatter(P.kind, view.kind);
+    scatter(P.flags, view.flags);
+    view_step = steps;
+    return view;
+}
+
 bool Simulation::Impl::step() {
     if (done) return false;
     const double t_before = t;
@@ -234,6 +322,7 @@ bool Simulation::Impl::step() {
     {
         StageTimer timer(prof.neighbours);
         refresh_neighbours();
+        if (s.reorder_steps > 0 && steps % s.reorder_steps == 0) reorder_by_cell();
     }
     {
         StageTimer timer(prof.viscosity);
@@ -339,7 +428,7 @@ int Simulation::max_viscous_substeps() const {
     return impl_->max_substeps;
 }
 const Particles& Simulation::particles() const {
-    return impl_->P;
+    return impl_->built_order();
 }
 const Stability& Simulation::stability() const {
     return impl_->stab;

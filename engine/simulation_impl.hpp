@@ -59,11 +59,25 @@ struct Simulation::Impl {
     double m_flat = 0;
     static constexpr double kAsymmetry = 0.2;
     static constexpr std::size_t kAutoParticlesPerThread = 4000;  // threads = 0 (see init)
-    static constexpr double kViscousTolerance = 1e-8;             // implicit viscosity: |r| / |u^n|
+    // reorder_by_cell() sorts once this fraction of the particles is out of cell order.
+    static constexpr double kReorderDescents = 0.05;
+    static constexpr double kViscousTolerance = 1e-8;  // implicit viscosity: |r| / |u^n|
     static constexpr int kViscousMaxIterations = 500;
     YoungLaplaceJump young_laplace;  // the surface tension's geometry
 
     NeighborGrid grid;
+    // Memory order (Settings::reorder_steps): id[i] is particle i's index in the order the
+    // run was built in, which particles() and the frames keep; view is that order's copy.
+    std::vector<int> id;
+    bool reordered = false;
+    mutable Particles view;
+    mutable long view_step = -1;
+    std::vector<int> perm;         // scratch of reorder_by_cell()
+    std::vector<double> gather_d;  // its gather buffers
+    std::vector<std::uint8_t> gather_b;
+    std::vector<int> gather_i;
+    std::vector<Kind> gather_k;
+    std::vector<int> cell_count;
     std::vector<double> x_built, z_built;
     std::vector<std::uint8_t> active;   // not escaped
     std::vector<std::uint8_t> in_grid;  // active and inside the domain's box
@@ -139,6 +153,8 @@ struct Simulation::Impl {
     bool init(std::vector<FieldError>* errors);
     double choose_time_step();
     void refresh_neighbours();
+    void reorder_by_cell();
+    const Particles& built_order() const;
     void eddy_viscosity();
     void water_depth_columns();
     void surface_tension();

@@ -47,7 +47,7 @@ void Simulation::Impl::anti_clustering(double dt) {
     const double rs = s.mps.stabilization_distance * l0;
     const Stencil near = stencil(rs);
     auto solid_or_fluid = [&](int j) { return P.kind[j] != Kind::Dummy && active[j] != 0; };
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         u_star[i] = w_star[i] = 0;
         if (!is_fluid(P.kind[i]) || !active[i]) continue;
@@ -67,7 +67,7 @@ void Simulation::Impl::anti_clustering(double dt) {
         u_star[i] = du;
         w_star[i] = dw;
     }
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         if (!is_fluid(P.kind[i]) || !active[i]) continue;
         P.u[i] += u_star[i];
@@ -85,7 +85,7 @@ void Simulation::Impl::shift(double dt) {
     const double a = s.mps.shifting_coefficient;
     const double cap = 0.1 * l0;
     const Stencil grad = stencil(re_g), wide = stencil(re_n);
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         u_star[i] = w_star[i] = 0;
         const Kind k = P.kind[i];
@@ -141,7 +141,7 @@ void Simulation::Impl::shift(double dt) {
         u_star[i] = sx;
         w_star[i] = sz;
     }
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         if (!is_fluid(P.kind[i]) || !active[i]) continue;
         P.x[i] += u_star[i];

@@ -43,7 +43,7 @@ void Simulation::Impl::eddy_viscosity() {
     const double coef = d / lat.n0_gradient;
     const Stencil grad = stencil(re_g);
     auto not_air = [&](int j) { return P.kind[j] != Kind::Air; };
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         P.nu_t[i] = 0;
         if (P.kind[i] != Kind::Water || !active[i]) continue;
@@ -81,7 +81,7 @@ void Simulation::Impl::predict(double dt) {
     // that many viscous sub-steps, the pressure step keeping dt.
     auto substeps_needed = [&] {
         double numax = 0;
-#pragma omp parallel for reduction(max : numax) schedule(static) num_threads(threads)
+#pragma omp parallel for reduction(max : numax) schedule(dynamic, 256) num_threads(threads)
         for (long i = 0; i < n; ++i)
             if (is_fluid(P.kind[i]) && active[i]) numax = std::max(numax, P.nu[i] + P.nu_t[i]);
         const double ratio = numax * dt / (s.time.viscous_number * l0 * l0);
@@ -90,7 +90,7 @@ void Simulation::Impl::predict(double dt) {
     const bool implicit = viscous && implicit_viscous;
     int sub = viscous && !implicit ? substeps_needed() : 1;
     // u_star holds the velocity being advanced; u_tmp the next sub-step's.
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         u_star[i] = u_start[i] = P.u[i];
         w_star[i] = w_start[i] = P.w[i];
@@ -104,7 +104,7 @@ void Simulation::Impl::predict(double dt) {
     max_substeps = std::max(max_substeps, sub);
     const double hs = dt / sub;
     for (int k = 0; k < sub && explicit_steps; ++k) {
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
         for (long i = 0; i < n; ++i) {
             u_tmp[i] = u_star[i];
             w_tmp[i] = w_star[i];
@@ -119,7 +119,7 @@ void Simulation::Impl::predict(double dt) {
         std::swap(u_star, u_tmp);
         std::swap(w_star, w_tmp);
     }
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         if (!is_fluid(P.kind[i]) || !active[i]) continue;
         P.u[i] = u_star[i];
@@ -147,7 +147,7 @@ bool Simulation::Impl::implicit_viscosity(double dt) {
     bv.resize(m);
     xv.resize(m);
     const double h = dt * lap_coef;
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (int i = 0; i < n; ++i) {
         const int row = viscous_row[i];
         if (row < 0) continue;
@@ -203,7 +203,7 @@ void Simulation::Impl::collide(double dt) {
     if (rc <= 0) return;
     const double e = s.mps.restitution;
     const Stencil near = stencil(rc);
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         u_star[i] = P.u[i];
         w_star[i] = P.w[i];
@@ -221,7 +221,7 @@ void Simulation::Impl::collide(double dt) {
             w_star[i] -= impulse * ez;
         });
     }
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         if (!is_fluid(P.kind[i]) || !active[i]) continue;
         P.x[i] += dt * (u_star[i] - P.u[i]);
@@ -239,7 +239,7 @@ void Simulation::Impl::number_density() {
     const double n0 = lat.n0_number_density;
     const double beta = s.mps.surface_threshold;
     const Stencil nd = stencil(re_n);
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         P.flags[i] &= static_cast<std::uint8_t>(~kFreeSurface);
         if (P.kind[i] == Kind::Dummy || !active[i]) {
@@ -315,7 +315,7 @@ void Simulation::Impl::size_rows(const std::vector<int>& row_of, int m, CsrMatri
     const double re2 = re_l * re_l;
     M.rows = m;
     M.row_start.assign(m + 1, 0);
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (int i = 0; i < n; ++i) {
         if (row_of[i] < 0) continue;
         int count = 1;
@@ -353,7 +353,7 @@ void Simulation::Impl::assemble(double dt) {
     const bool tension_on = tension();
     // Pass 2: coefficients. Neighbour lists are sorted by index and unknown ids grow with
     // the index, so each row comes out sorted; the diagonal is slotted in its place.
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (int i = 0; i < n; ++i) {
         const int row = unknown[i];
         if (row < 0) continue;
@@ -397,7 +397,7 @@ void Simulation::Impl::solve_pressure() {
     last_solve = solver->solve(A, b, xsol);
     const long n = static_cast<long>(P.size());
     const bool clamp = s.mps.clamp_negative_pressure;
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         const int row = unknown[i];
         if (row < 0) {  // Dirichlet: 0, or the Young-Laplace jump with surface tension
@@ -418,7 +418,7 @@ void Simulation::Impl::correct(double dt) {
     const Stencil grad = stencil(re_g);
     auto solid_or_fluid = [&](int j) { return P.kind[j] != Kind::Dummy && active[j] != 0; };
     const bool tension_on = tension();
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         ax[i] = az[i] = 0;
         if (!is_fluid(P.kind[i]) || !active[i]) continue;
@@ -438,7 +438,7 @@ void Simulation::Impl::correct(double dt) {
         az[i] = -coef * g[1];
     }
     double amax2 = 0;
-#pragma omp parallel for schedule(static) reduction(max : amax2) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) reduction(max : amax2) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         if (!is_fluid(P.kind[i]) || !active[i]) continue;
         P.u[i] += dt * ax[i];
@@ -459,7 +459,7 @@ void Simulation::Impl::keep_inside_walls() {
     const long n = static_cast<long>(P.size());
     const double xmax = s.geometry.tank_length, ztop = s.geometry.tank_height;
     const double e = s.mps.restitution;
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         if (!is_fluid(P.kind[i]) || !active[i]) continue;
         if (P.z[i] < 0 && P.x[i] > 0 && P.x[i] < xmax) {
@@ -518,7 +518,7 @@ void Simulation::Impl::check_stability(double t_before) {
     }
     if (nonfinite >= 0) {
         mark_unstable(t_before, "non-finite position, velocity or pressure (particle " +
-                                    std::to_string(nonfinite) + ")");
+                                    std::to_string(id[nonfinite]) + ")");
         return;
     }
     if (!last_solve.ok && !(last_solve.residual < 1e3 * s.solver.tolerance)) {

@@ -359,6 +359,59 @@ TEST_CASE("the same input gives bit-identical results", "[determinism]") {
         }
 }
 
+TEST_CASE("particles re-sorted in memory by cell keep their identity and their physics",
+          "[determinism]") {
+    // The dam break's particles handed over in a shuffled order: with reorder_steps = 1
+    // the engine sorts them by cell at once (and again every step); with 0 it keeps the
+    // shuffle. particles() must give both in the order handed over, the same particle at
+    // the same place up to rounding (the sums over neighbours run in another order).
+    Settings s = dam_break(0.0146, 0.15);
+    s.threads = 2;
+    Particles built = build_scenario(s);
+    std::vector<size_t> order(built.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::shuffle(order.begin(), order.end(), std::mt19937(7));
+    Particles shuffled;
+    for (size_t i : order)
+        shuffled.add(built.kind[i], built.x[i], built.z[i], built.rho[i], built.nu[i]);
+    auto run = [&](int reorder_steps) {
+        Settings t = s;
+        t.reorder_steps = reorder_steps;
+        std::vector<FieldError> errors;
+        auto sim = Simulation::create_from(t, shuffled, &errors);
+        REQUIRE(sim);
+        while (sim->step()) {}
+        return sim;
+    };
+    auto sorted = run(1), kept = run(0);
+    const Particles& a = sorted->particles();
+    const Particles& b = kept->particles();
+    REQUIRE(a.size() == shuffled.size());
+    REQUIRE(b.size() == shuffled.size());
+    long wrong_kind = 0, bit_identical = 0;
+    double dmax = 0, umax = 0;
+    for (size_t i = 0; i < a.size(); ++i) {
+        wrong_kind += a.kind[i] != shuffled.kind[i] || a.rho[i] != shuffled.rho[i];
+        if (!is_fluid(a.kind[i])) continue;
+        dmax = std::max(dmax, std::hypot(a.x[i] - b.x[i], a.z[i] - b.z[i]));
+        umax = std::max(umax, std::hypot(a.u[i] - b.u[i], a.w[i] - b.w[i]));
+        bit_identical += same_bits(a.x[i], b.x[i]) && same_bits(a.z[i], b.z[i]);
+    }
+    INFO(sorted->step_count() << " steps; largest difference " << dmax << " m, " << umax << " m/s");
+    CHECK(sorted->step_count() == kept->step_count());
+    CHECK(wrong_kind == 0);
+    // Measured (123 steps): 4.3e-11 m and 3.4e-9 m/s. Exactly 0 would mean that no reorder
+    // took place (the shuffle guarantees one).
+    CHECK(dmax > 0);
+    CHECK(dmax < 1e-6 * s.particle_spacing);
+    CHECK(umax < 1e-6);
+    CHECK(bit_identical < static_cast<long>(a.size()));
+    CHECK(sorted->stability().stable);
+    const StatsRow ra = sorted->measure(), rb = kept->measure();
+    CHECK(ra.front_x == Approx(rb.front_x).epsilon(1e-9));
+    CHECK(ra.kinetic_energy == Approx(rb.kinetic_energy).epsilon(1e-6));
+}
+
 TEST_CASE("threads: honoured at every size, automatic by size, capped by Limits::max_threads",
           "[determinism]") {
     auto threads_of = [](double l0, int threads, int max_threads) {

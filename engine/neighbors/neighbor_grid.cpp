@@ -43,11 +43,9 @@ void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>
     }
     for (long c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
     sorted_.assign(cell_start_[ncell], 0);
-    {
-        std::vector<int> fill(cell_start_.begin(), cell_start_.end() - 1);
-        for (int i = 0; i < n; ++i)
-            if (cell_of_[i] >= 0) sorted_[fill[cell_of_[i]]++] = i;  // ascending i per cell
-    }
+    fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
+    for (int i = 0; i < n; ++i)
+        if (cell_of_[i] >= 0) sorted_[fill_[cell_of_[i]]++] = i;  // ascending i per cell
 
     const double r2 = radius * radius;
     auto scan = [&](int i, auto&& visit) {
@@ -71,7 +69,7 @@ void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>
     };
 
     // Pass 1 counts, pass 2 fills; both parallel over particles.
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (int i = 0; i < n; ++i) {
         if (cell_of_[i] < 0) continue;
         int count = 0;
@@ -80,7 +78,7 @@ void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>
     }
     for (int i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
     index_.resize(offset_[n]);
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (int i = 0; i < n; ++i) {
         if (cell_of_[i] < 0) continue;
         int k = offset_[i];

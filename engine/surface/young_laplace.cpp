@@ -51,7 +51,7 @@ void YoungLaplaceJump::compute(const Particles& P, const std::vector<std::uint8_
     std::vector<double> nx(n, 0.0), nz(n, 0.0), depth(n, 0.0);
     std::vector<std::uint8_t> has_normal(n, 0);
     const double n0 = n0_;
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         if (!water(i)) continue;
         double mx = 0, mz = 0, ni = 0;
@@ -90,7 +90,7 @@ void YoungLaplaceJump::compute(const Particles& P, const std::vector<std::uint8_
     // The outermost layer: surface water with no water neighbour on the outer side of its
     // normal (within 60 degrees of it).
     outer.assign(n, 0);
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         if (!water(i) || !on_surface(i)) continue;
         bool covered = false;
@@ -104,7 +104,7 @@ void YoungLaplaceJump::compute(const Particles& P, const std::vector<std::uint8_
     }
     auto outer_only = [&](int j) { return outer[j] != 0; };
     std::vector<double> curv(n, 0.0), smooth(n, 0.0);
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         if (!outer[i]) continue;
         const double tx = -nz[i], tz = nx[i];
@@ -139,7 +139,7 @@ void YoungLaplaceJump::compute(const Particles& P, const std::vector<std::uint8_
         curv[i] = std::clamp(-2 * cc / std::pow(1 + bb * bb, 1.5) / l0_, -1 / l0_, 1 / l0_);
     }
     for (int pass = 0; pass < kCurvaturePasses; ++pass) {
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
         for (long i = 0; i < n; ++i) {
             if (!outer[i]) continue;
             double sum = curv[i], wsum = 1;
@@ -154,7 +154,7 @@ void YoungLaplaceJump::compute(const Particles& P, const std::vector<std::uint8_
         }
         std::swap(curv, smooth);
     }
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
         if (!is_fluid(P.kind[i]) || !active[i]) continue;
         if (outer[i]) {
