@@ -1,6 +1,7 @@
 // apps/mps_run.cpp: the mps-run command (README, "Running a simulation from the command line").
 //
 //   mps-run PARAMS.json|PRESET --out DIR [--set key=value ...]
+//   mps-run --resume DIR          (continue DIR's run from its last checkpoint)
 //   mps-run study --base PRESET|PARAMS.json --vary KEY=V1,V2,... [--vary ...]
 //                 [--set key=value ...] [--jobs N] --out DIR
 //
@@ -38,6 +39,7 @@ constexpr int kExitOk = 0, kExitIo = 1, kExitBadInput = 2;
 void usage(FILE* f) {
     std::fprintf(f,
                  "usage: mps-run PARAMS.json|PRESET --out DIR [--set key=value ...]\n"
+                 "       mps-run --resume DIR   (continues DIR's run from its checkpoint)\n"
                  "       mps-run study --base PARAMS.json|PRESET --vary KEY=V1,V2,... "
                  "[--vary ...]\n"
                  "                     [--set key=value ...] [--jobs N] --out DIR\n"
@@ -82,12 +84,14 @@ std::string format_seconds(double s) {
 }
 
 int run_one(int argc, char** argv) {
-    std::string source, out_dir;
+    std::string source, out_dir, resume_dir;
     std::vector<std::string> sets;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if ((a == "--out" || a == "-o") && i + 1 < argc)
             out_dir = argv[++i];
+        else if (a == "--resume" && i + 1 < argc)
+            resume_dir = argv[++i];
         else if (a == "--set" && i + 1 < argc)
             sets.push_back(argv[++i]);
         else if (a.rfind("--set=", 0) == 0)
@@ -105,16 +109,26 @@ int run_one(int argc, char** argv) {
             return kExitBadInput;
         }
     }
-    if (source.empty() || out_dir.empty()) {
+    const bool resuming = !resume_dir.empty();
+    if (resuming && (!source.empty() || !out_dir.empty() || !sets.empty())) {
+        std::fprintf(stderr,
+                     "error: --resume DIR takes no params, --out or --set (the run "
+                     "continues with DIR's own params.json)\n");
+        return kExitBadInput;
+    }
+    if (!resuming && (source.empty() || out_dir.empty())) {
         std::fprintf(stderr, "error: %s\n",
                      source.empty() ? "give a preset or a params file" : "--out DIR is required");
         usage(stderr);
         return kExitBadInput;
     }
-    ParseResult parsed = resolve(source, sets);
-    if (!parsed.ok()) {
-        print_errors(parsed.errors);
-        return kExitBadInput;
+    ParseResult parsed;
+    if (!resuming) {
+        parsed = resolve(source, sets);
+        if (!parsed.ok()) {
+            print_errors(parsed.errors);
+            return kExitBadInput;
+        }
     }
     const bool tty = isatty(STDERR_FILENO);
     RunHooks hooks;
@@ -128,7 +142,11 @@ int run_one(int argc, char** argv) {
                      format_seconds(p.eta_s).c_str());
         std::fflush(stderr);
     };
-    const RunOutcome r = run_to_folder(parsed.settings, Limits{}, out_dir, hooks);
+    hooks.on_resume = [&](double t, long step) {
+        std::fprintf(stderr, "resuming %s at t = %.6g s, step %ld\n", resume_dir.c_str(), t, step);
+    };
+    const RunOutcome r = resuming ? resume_in_folder(resume_dir, Limits{}, hooks)
+                                  : run_to_folder(parsed.settings, Limits{}, out_dir, hooks);
     if (tty) std::fprintf(stderr, "\n");
     if (r.bad_input) {
         print_errors(r.errors);

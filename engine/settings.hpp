@@ -112,6 +112,9 @@ struct OutputSettings {
     double stats_interval = 0.005;  // output.stats_interval (s)
     std::vector<double> gauges = {0.08, 0.20, 0.32, 0.44};  // output.gauges: x (m)
     std::vector<Point2> pressure_probes;  // output.pressure_probes: [x, z] points (m)
+    // output.checkpoint_interval (wall s): the runner's checkpoint of the whole state every
+    // this many seconds of wall time and at the end (jobs/checkpoint.hpp); 0: none.
+    double checkpoint_interval = 60;
 };
 
 struct Settings {

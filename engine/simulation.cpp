@@ -400,6 +400,109 @@ std::unique_ptr<Simulation> Simulation::create_from(const Settings& s, Particles
     return std::unique_ptr<Simulation>(new Simulation(std::move(impl)));
 }
 
+EngineState Simulation::save_state() const {
+    const Impl& m = *impl_;
+    EngineState e;
+    e.particles = m.P;
+    e.id = m.id;
+    e.active = m.active;
+    e.dirichlet = m.dirichlet;
+    e.outer_layer = m.outer_layer;
+    e.rho_s = m.rho_s;
+    e.jump = m.jump;
+    e.t = m.t;
+    e.dt_last = m.dt_last;
+    e.energy0 = m.energy0;
+    e.accel_max = m.accel_max;
+    e.max_courant = m.max_c;
+    e.steps = m.steps;
+    e.violations = m.violations;
+    e.viscous_iterations = m.viscous_iterations;
+    e.violation_counted = m.violation_counted;
+    e.done = m.done;
+    e.reordered = m.reordered;
+    e.max_substeps = m.max_substeps;
+    e.threads = m.threads;
+    e.stability = m.stab;
+    e.profile = m.prof;
+    e.solve_ok = m.last_solve.ok;
+    e.solve_iterations = m.last_solve.iterations;
+    e.solve_residual = m.last_solve.residual;
+    e.solve_message = m.last_solve.message;
+    return e;
+}
+
+std::unique_ptr<Simulation> Simulation::restore(const Settings& s, const Limits& limits,
+                                                EngineState e, std::vector<FieldError>* errors) {
+    std::vector<FieldError> bad = validate(s, limits);
+    const size_t n = e.particles.size();
+    auto fail = [&](const std::string& why) {
+        bad.push_back({"checkpoint", why});
+        if (errors) *errors = std::move(bad);
+        return nullptr;
+    };
+    if (!bad.empty()) {
+        if (errors) *errors = std::move(bad);
+        return nullptr;
+    }
+    // The particles the settings build, kind by kind, in the built order.
+    const Particles built = build_scenario(s);
+    bool sizes = built.size() == n && e.id.size() == n && e.active.size() == n &&
+                 e.dirichlet.size() == n && e.rho_s.size() == n && e.jump.size() == n &&
+                 (e.outer_layer.empty() || e.outer_layer.size() == n);
+    for (const auto* v : {&e.particles.z, &e.particles.u, &e.particles.w, &e.particles.p,
+                          &e.particles.n, &e.particles.nu_t, &e.particles.rho, &e.particles.nu})
+        sizes = sizes && v->size() == n;
+    sizes = sizes && e.particles.kind.size() == n && e.particles.flags.size() == n;
+    if (!sizes)
+        return fail("holds " + std::to_string(n) + " particles where these parameters build " +
+                    std::to_string(built.size()));
+    std::vector<std::uint8_t> seen(n, 0);
+    for (size_t k = 0; k < n; ++k) {
+        const int i = e.id[k];
+        if (i < 0 || static_cast<size_t>(i) >= n || seen[i] || e.particles.kind[k] != built.kind[i])
+            return fail("does not match the particles these parameters build");
+        seen[i] = 1;
+    }
+    if (!(e.t >= 0) || e.steps < 0) return fail("has a negative time or step count");
+    auto impl = std::make_unique<Impl>();
+    impl->s = s;
+    impl->s.threads = std::max(1, e.threads);  // the run's count (the sums' order), capped
+    impl->max_threads = limits.max_threads;
+    impl->P = e.particles;  // init() derives the constants; the state then replaces its own
+    if (!impl->init(errors)) return nullptr;
+    impl->s.threads = s.threads;
+    Impl& m = *impl;
+    m.P = std::move(e.particles);
+    m.id = std::move(e.id);
+    m.active = std::move(e.active);
+    m.dirichlet = std::move(e.dirichlet);
+    m.outer_layer = std::move(e.outer_layer);
+    m.rho_s = std::move(e.rho_s);
+    m.jump = std::move(e.jump);
+    m.t = e.t;
+    m.dt_last = e.dt_last;
+    m.energy0 = e.energy0;
+    m.accel_max = e.accel_max;
+    m.max_c = e.max_courant;
+    m.steps = e.steps;
+    m.violations = e.violations;
+    m.viscous_iterations = e.viscous_iterations;
+    m.violation_counted = e.violation_counted;
+    m.done = e.done;
+    m.reordered = e.reordered;
+    m.max_substeps = e.max_substeps;
+    m.stab = e.stability;
+    m.prof = e.profile;
+    m.last_solve.ok = e.solve_ok;
+    m.last_solve.iterations = e.solve_iterations;
+    m.last_solve.residual = e.solve_residual;
+    m.last_solve.message = e.solve_message;
+    m.grid_stale = true;  // the lists hold the same pairs whenever they are built
+    m.view_step = -1;
+    return std::unique_ptr<Simulation>(new Simulation(std::move(impl)));
+}
+
 bool Simulation::step() {
     return impl_->step();
 }

@@ -39,6 +39,27 @@ struct LatticeConstants {
     double lambda = 0;
 };
 
+// Everything the next step reads, for a checkpoint (the jobs layer writes it to a file,
+// jobs/checkpoint.hpp). Restored into a simulation of the same settings and thread count,
+// the run continues bit for bit as it would have without the interruption.
+struct EngineState {
+    Particles particles;  // in memory order (see id)
+    std::vector<int> id;  // particle k's index in the built order
+    std::vector<std::uint8_t> active, dirichlet, outer_layer;
+    std::vector<double> rho_s, jump;
+    double t = 0, dt_last = 0, energy0 = 0, accel_max = 0, max_courant = 0;
+    long steps = 0, violations = 0, viscous_iterations = 0;
+    bool violation_counted = false, done = false, reordered = false;
+    int max_substeps = 1;
+    int threads = 1;
+    Stability stability;
+    Profile profile;
+    bool solve_ok = false;  // the last pressure solve's report (its row in the stats)
+    int solve_iterations = 0;
+    double solve_residual = 0;
+    std::string solve_message;
+};
+
 class Simulation {
 public:
     // Every range and consistency error of the settings; empty when the run can be made.
@@ -50,6 +71,11 @@ public:
     static std::unique_ptr<Simulation> create_from(const Settings& s, Particles particles,
                                                    std::vector<FieldError>* errors,
                                                    int max_threads = 0);
+    // Continues a run from a saved state (save_state()) with the settings it was made with.
+    // Null (and *errors, field "checkpoint") when the state does not fit the settings.
+    static std::unique_ptr<Simulation> restore(const Settings& s, const Limits& limits,
+                                               EngineState state, std::vector<FieldError>* errors);
+    EngineState save_state() const;
     ~Simulation();
     Simulation(const Simulation&) = delete;
     Simulation& operator=(const Simulation&) = delete;

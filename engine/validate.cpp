@@ -118,6 +118,7 @@ std::vector<FieldError> Simulation::validate(const Settings& s, const Limits& li
                      double(limits.max_frames)));
     }
     in_range("output.stats_interval", o.stats_interval, 0.0, 1e6, true);
+    in_range("output.checkpoint_interval", o.checkpoint_interval, 0.0, 1e6, false);
     if (o.stats_interval > 0 && t.end > 0 && t.end / o.stats_interval > 1e6)
         bad("output.stats_interval", "too many statistics rows (more than 1e6)");
     if (o.gauges.size() > 64) bad("output.gauges", "at most 64 gauges");

@@ -13,6 +13,7 @@ add_library(mps_jobs STATIC
   stats_csv.cpp
   run_folder.cpp
   runner.cpp
+  checkpoint.cpp
   validation_data.cpp
   store.cpp
   store_reads.cpp

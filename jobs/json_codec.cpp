@@ -532,6 +532,7 @@ const std::vector<Field>& fields() {
         number("output.stats_interval", MEMBER(output.stats_interval)),
         number_list("output.gauges", MEMBER(output.gauges)),
         point_list("output.pressure_probes", MEMBER(output.pressure_probes)),
+        number("output.checkpoint_interval", MEMBER(output.checkpoint_interval)),
     };
     return table;
 }

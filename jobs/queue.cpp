@@ -400,7 +400,11 @@ void JobQueue::run_job(const JobRecord& job, const std::shared_ptr<std::atomic<b
     // the worker's share of the cores (threads_per_job).
     Limits run_limits = no_limits();
     run_limits.max_threads = config_.threads_per_job;
-    const RunOutcome outcome = run_to_folder(settings, run_limits, dir, hooks);
+    // A job whose run a crash or a shutdown interrupted continues from its checkpoint
+    // (jobs/checkpoint.hpp); the rows and frames up to it are stored again first.
+    const bool resume = can_resume(dir, settings_to_json(settings));
+    const RunOutcome outcome = resume ? resume_in_folder(dir, run_limits, hooks)
+                                      : run_to_folder(settings, run_limits, dir, hooks);
     flush();
     if (storage) storage->add(folder_bytes(dir) - reported);  // what is really there now
     if (stopping_ && !cancel->load()) {  // shut down, not cancelled: run it again later

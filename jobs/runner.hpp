@@ -6,7 +6,8 @@
 // frame every output.frame_interval), frames.pvd (rewritten after every frame, so a run
 // that is still going can be opened in ParaView) and, at the end, result.json. Stats
 // and frames are taken at the first step at or past each interval's time and carry that
-// step's exact time; the final state is always recorded.
+// step's exact time; the final state is always recorded. With output.checkpoint_interval
+// > 0, checkpoint.bin (jobs/checkpoint.hpp) every that many wall seconds and at the end.
 #pragma once
 
 #include <functional>
@@ -42,6 +43,9 @@ struct RunHooks {
     // Polled every step: a non-empty reason stops the run there, as a finished run whose
     // result.stopped says why (a wall-time, work or disk limit).
     std::function<std::string(const RunUsage&)> check_limits;
+    // A resumed run, before it continues: the checkpoint's time and step (the rows and
+    // frames after it are about to be replaced).
+    std::function<void(double t, long step)> on_resume;
 };
 
 struct RunOutcome {
@@ -54,5 +58,26 @@ struct RunOutcome {
 
 RunOutcome run_to_folder(const Settings& settings, const Limits& limits, const std::string& dir,
                          const RunHooks& hooks = {});
+
+struct ResumeInfo {
+    Settings settings;       // from the folder's params.json
+    std::string checkpoint;  // the file resumed from (checkpoint.bin or checkpoint.prev.bin)
+    double t = 0;            // its simulated time and step
+    long step = 0;
+};
+
+// Continues the run in dir from its newest usable checkpoint (jobs/checkpoint.hpp), with
+// the folder's params.json: the statistics and frames after the checkpoint are replaced,
+// and the run ends as it would have without the interruption, bit for bit at the same
+// thread count. Fails (error says why) without a usable checkpoint.
+// A resumed run passes the rows and frames it keeps to on_stats and on_frame again, first,
+// so that a store cleared for the run holds the same as before the interruption.
+RunOutcome resume_in_folder(const std::string& dir, const Limits& limits,
+                            const RunHooks& hooks = {}, ResumeInfo* info = nullptr);
+
+// Whether dir holds a run that resume_in_folder can continue: a params.json (the same text
+// as params_text, when that is given) and a usable checkpoint for it. *why says why not.
+bool can_resume(const std::string& dir, const std::string& params_text = {},
+                std::string* why = nullptr);
 
 }  // namespace mps::jobs

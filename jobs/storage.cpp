@@ -146,7 +146,13 @@ long long estimate_output_bytes(const Settings& s) {
     // 150 bytes a row and 50 a gauge or probe value), frames.pvd (80 bytes a frame), params and
     // result (a few kB).
     const double stats = rows * ((13 + gauges) * 14.0 + 150.0 + 50.0 * gauges);
-    const double total = frames * (frame + 80.0) + stats + 8192.0;
+    // Two checkpoints (checkpoint.bin and the one before), each 101 bytes a particle (11
+    // doubles, an 8-byte index, 5 flag bytes) and the statistics rows again in binary
+    // (measured: 194,416 bytes for 1,632 particles and 201 rows; this gives 199,632).
+    const double checkpoints = s.output.checkpoint_interval > 0
+                                   ? 2.0 * (101.0 * n + rows * (15 + gauges) * 8.0 + 4096.0)
+                                   : 0.0;
+    const double total = frames * (frame + 80.0) + stats + checkpoints + 8192.0;
     return total > 9e18 ? static_cast<long long>(9e18) : static_cast<long long>(total);
 }
 

@@ -499,8 +499,28 @@ bool Store::requeue(const std::string& id) {
     return true;
 }
 
-long Store::recover_interrupted() {
+long Store::recover_interrupted(const std::function<bool(const std::string&)>& resumable,
+                               long* resumed) {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (resumed) *resumed = 0;
+    if (resumable) {
+        std::vector<std::string> ids;
+        {
+            Stmt q(db_, "SELECT id FROM jobs WHERE status = ? ORDER BY seq");
+            q.bind(to_string(JobStatus::Running));
+            while (q.step() == SQLITE_ROW) ids.push_back(q.text(0));
+        }
+        for (const std::string& id : ids) {
+            if (!resumable(id)) continue;
+            Stmt up(db_, "UPDATE jobs SET status = ?, eta_s = NULL WHERE id = ? AND status = ?");
+            if (!up.bind(to_string(JobStatus::Queued))
+                     .bind(id)
+                     .bind(to_string(JobStatus::Running))
+                     .run())
+                return set_error("recover"), 0;
+            if (resumed) ++*resumed;
+        }
+    }
     Stmt up(db_,
             "UPDATE jobs SET status = ?, error = 'interrupted', eta_s = NULL, "
             "finished_at = ? WHERE status = ?");

@@ -18,6 +18,7 @@
 #include <condition_variable>
 #include <memory>
 #include <mutex>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -103,8 +104,11 @@ public:
     bool mark_cancelled(const std::string& id);
     // running -> queued, progress reset (a graceful shutdown stopped it).
     bool requeue(const std::string& id);
-    // Jobs left running by a crash -> failed, error "interrupted". Returns how many.
-    long recover_interrupted();
+    // Jobs left running by a crash: back to queued where resumable(id) says their run can
+    // continue (a usable checkpoint), else failed, error "interrupted". Returns how many
+    // failed; *resumed (when given) counts the others.
+    long recover_interrupted(const std::function<bool(const std::string&)>& resumable = {},
+                             long* resumed = nullptr);
     // Removes the job and all its rows.
     bool delete_job(const std::string& id);
 

@@ -24,6 +24,7 @@
 #include <thread>
 
 #include "jobs/queue.hpp"
+#include "jobs/runner.hpp"
 #include "jobs/storage.hpp"
 #include "jobs/store.hpp"
 #include "jobs/thread_policy.hpp"
@@ -197,11 +198,23 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "mps-server: %s/mps.db: %s\n", data_dir.c_str(), error.c_str());
         return 1;
     }
-    if (const long n = store->recover_interrupted())
+    // Jobs a crash left running: queued again where their folder has a usable checkpoint
+    // (the run continues from it, docs/reliability.md), else failed "interrupted".
+    long resumed = 0;
+    const fs::path jobs_dir = fs::path(data_dir) / "jobs";
+    const long failed = store->recover_interrupted(
+        [&](const std::string& id) { return mps::jobs::can_resume((jobs_dir / id).string()); },
+        &resumed);
+    if (resumed)
+        std::fprintf(stderr,
+                     "mps-server: %ld job(s) left running by a crash resume from their "
+                     "checkpoints\n",
+                     resumed);
+    if (failed)
         std::fprintf(stderr,
                      "mps-server: %ld job(s) left running by a crash marked failed "
-                     "(\"interrupted\")\n",
-                     n);
+                     "(\"interrupted\": no usable checkpoint)\n",
+                     failed);
     storage_config.data_dir = data_dir;
     storage_config.max_job_bytes = config.limits.max_output_bytes;
     mps::jobs::Storage storage(storage_config);

@@ -9,6 +9,7 @@ add_executable(mps_tests
   test_engine_flows.cpp
   test_engine_options.cpp
   test_mps_run.cpp
+  test_checkpoint.cpp
   test_physics.cpp
   test_limits.cpp
 )

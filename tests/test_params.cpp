@@ -497,7 +497,7 @@ TEST_CASE("settings_to_json writes every key, nested, dt null when absent", "[pa
     CHECK(contains(text, "\"kernel\":\"KF1\""));
     CHECK(contains(text, "\"gauges\":[0.08,0.2,0.32,0.44]"));
     CHECK(text.rfind("{\"scenario\":\"dam-break\",\"particle_spacing\":0.0073,", 0) == 0);
-    CHECK(param_keys().size() == 54);
+    CHECK(param_keys().size() == 55);
 }
 
 TEST_CASE("mps-run --set overrides", "[params][cli]") {
