@@ -500,7 +500,7 @@ bool Store::requeue(const std::string& id) {
 }
 
 long Store::recover_interrupted(const std::function<bool(const std::string&)>& resumable,
-                               long* resumed) {
+                                long* resumed) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (resumed) *resumed = 0;
     if (resumable) {

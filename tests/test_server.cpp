@@ -11,10 +11,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <set>
 
@@ -22,6 +24,7 @@
 #include "jobs/mpsf.hpp"
 #include "jobs/params.hpp"
 #include "jobs/run_folder.hpp"
+#include "jobs/runner.hpp"
 #include "jobs/stats_csv.hpp"
 #include "jobs/vtk.hpp"
 #include "tests/service_fixture.hpp"
@@ -498,6 +501,61 @@ TEST_CASE("server: a real mps-server killed with SIGKILL mid-job loses nothing c
     auto store = jobs::Store::open((dir.path / "mps.db").string(), &error);
     REQUIRE(store);
     CHECK(store->integrity_check() == "ok");
+}
+
+TEST_CASE("server: a job killed with the server mid-run resumes from its checkpoint on restart",
+          "[server][recovery][process]") {
+    REQUIRE(fs::exists(std::string(MPS_BIN_DIR) + "/mps-server"));
+    const std::string body =
+        R"({"preset": "dam-break", "params": {"particle_spacing": 0.0146, "time": {"end": 3},
+        "output": {"frame_interval": 0.1, "checkpoint_interval": 0.2}}})";
+    TempDir dir;
+    std::string id;
+    fs::path folder;
+    {
+        ServerProcess p(dir.path);
+        REQUIRE(p.port > 0);
+        server::HttpClient c("127.0.0.1", p.port);
+        HttpResponse r = c.request("POST", "/api/jobs", body, "application/json");
+        REQUIRE(r.status == 201);
+        id = json_value(r.body, "id");
+        folder = dir.path / "jobs" / id;
+        // Killed once a checkpoint exists and the run has gone on past it.
+        bool checkpointed = false;
+        for (int i = 0; i < 3000 && !checkpointed; ++i) {
+            checkpointed = fs::exists(folder / "checkpoint.prev.bin");
+            std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        }
+        REQUIRE(checkpointed);
+        CHECK(json_value(p.get("/api/jobs/" + id).body, "status") == "running");
+        CHECK(WIFSIGNALED(p.stop(SIGKILL)));
+    }
+    CHECK_FALSE(fs::exists(folder / "result.json"));
+    ServerProcess again(dir.path);
+    REQUIRE(again.port > 0);
+    std::string job, status;
+    for (int i = 0; i < 6000 && status != "succeeded" && status != "failed"; ++i) {
+        job = again.get("/api/jobs/" + id).body;
+        status = json_value(job, "status");
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    INFO(job);
+    REQUIRE(status == "succeeded");
+    // The oracle: the same job run in one go, in this process.
+    jobs::ParseResult parsed = jobs::parse_job(body, Limits{});
+    REQUIRE(parsed.ok());
+    TempDir whole;
+    REQUIRE(jobs::run_to_folder(parsed.settings, Limits{}, whole.path.string()).ok);
+    auto slurp = [](const fs::path& f) {
+        std::ifstream in(f, std::ios::binary);
+        return std::string(std::istreambuf_iterator<char>(in), {});
+    };
+    const std::string expected = slurp(whole.path / "stats.csv");
+    CHECK(slurp(folder / "stats.csv") == expected);
+    CHECK(slurp(folder / "frames" / "00030.mpsf") == slurp(whole.path / "frames" / "00030.mpsf"));
+    const long rows = static_cast<long>(std::count(expected.begin(), expected.end(), '\n')) - 1;
+    CHECK(json_number(again.get("/api/jobs/" + id + "/stats").body, "count") == rows);
+    CHECK(json_number(again.get("/api/jobs/" + id + "/frames").body, "count") == 31);
 }
 
 TEST_CASE("server: concurrent clients polling while a job runs", "[server][concurrency]") {
