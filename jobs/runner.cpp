@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -234,11 +235,14 @@ RunOutcome run(const Settings& settings, const Limits& limits, const std::string
             !checkpoint())
             return out;
     }
+    // The last checkpoint before the final outputs, which are off the schedule when the run
+    // was stopped early: a resume (after a shutdown) replaces them and goes on as if the
+    // run had never stopped.
+    if (checkpoint_every > 0 && !checkpoint()) return out;
     // The final state is always in the statistics and, when frames are on, a frame.
     if (t_stats != sim->time() && !record_stats()) return out;
     if (settings.output.frame_interval > 0 && t_frame != sim->time() && !record_frame()) return out;
     report(true);
-    if (checkpoint_every > 0 && !checkpoint()) return out;
 
     const Stability& st = sim->stability();
     res.stable = st.stable;
@@ -290,6 +294,15 @@ bool can_resume(const std::string& dir, const std::string& params_text, std::str
                          PointColumns::of(parsed.settings.output), &c, nullptr, &error))
         return no(error);
     return true;
+}
+
+bool count_recovery(const std::string& dir) {
+    const std::string path = dir + "/recoveries";
+    std::string text, error;
+    int done = 0;
+    if (read_whole_file(path, &text, &error)) done = std::atoi(text.c_str());
+    if (done >= kMaxRecoveries) return false;
+    return write_atomic(path, std::to_string(done + 1) + "\n", &error);
 }
 
 RunOutcome resume_in_folder(const std::string& dir, const Limits& limits, const RunHooks& hooks,

@@ -80,4 +80,10 @@ RunOutcome resume_in_folder(const std::string& dir, const Limits& limits,
 bool can_resume(const std::string& dir, const std::string& params_text = {},
                 std::string* why = nullptr);
 
+// A crash recovery of the run in dir, counted in its file "recoveries": false (and nothing
+// written) once it has been recovered kMaxRecoveries times, so that a run that crashes
+// its process is not resumed on every start.
+inline constexpr int kMaxRecoveries = 3;
+bool count_recovery(const std::string& dir);
+
 }  // namespace mps::jobs

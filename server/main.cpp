@@ -199,11 +199,15 @@ int main(int argc, char** argv) {
         return 1;
     }
     // Jobs a crash left running: queued again where their folder has a usable checkpoint
-    // (the run continues from it, docs/reliability.md), else failed "interrupted".
+    // (the run continues from it, docs/reliability.md), else failed "interrupted". A job
+    // resumed after kMaxRecoveries crashes is not resumed again: it may be what crashes.
     long resumed = 0;
     const fs::path jobs_dir = fs::path(data_dir) / "jobs";
     const long failed = store->recover_interrupted(
-        [&](const std::string& id) { return mps::jobs::can_resume((jobs_dir / id).string()); },
+        [&](const std::string& id) {
+            const std::string dir = (jobs_dir / id).string();
+            return mps::jobs::can_resume(dir) && mps::jobs::count_recovery(dir);
+        },
         &resumed);
     if (resumed)
         std::fprintf(stderr,

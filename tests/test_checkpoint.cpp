@@ -178,3 +178,11 @@ TEST_CASE("a damaged, foreign or missing checkpoint is refused with the reason",
         CHECK(errors.back().message.find("particles") != std::string::npos);
     }
 }
+
+TEST_CASE("a run is recovered after a crash at most kMaxRecoveries times", "[checkpoint]") {
+    test::ScratchDir d("ckpt_recoveries_");
+    const std::string dir = d.path.string();
+    for (int k = 0; k < kMaxRecoveries; ++k) CHECK(count_recovery(dir));
+    CHECK_FALSE(count_recovery(dir));
+    CHECK(slurp(dir + "/recoveries") == std::to_string(kMaxRecoveries) + "\n");
+}

@@ -400,6 +400,38 @@ TEST_CASE("server: restart repairs a job a crash left running", "[server][recove
     CHECK(json_value(wait_for_status(s, waiting, "succeeded|failed"), "status") == "succeeded");
 }
 
+TEST_CASE("server: a job stopped by a shutdown continues from its checkpoint, same result",
+          "[server][recovery]") {
+    const std::string body =
+        R"({"preset": "dam-break", "params": {"particle_spacing": 0.0146, "time": {"end": 3},
+        "output": {"frame_interval": 0.1, "checkpoint_interval": 0.05}}})";
+    TempDir dir;
+    std::string id;
+    const fs::path jobs_dir = dir.path / "jobs";
+    {
+        Service s({}, true, dir.path);
+        id = create(s, body);
+        for (int i = 0; i < 3000 && !fs::exists(jobs_dir / id / "checkpoint.prev.bin"); ++i)
+            std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        REQUIRE(fs::exists(jobs_dir / id / "checkpoint.prev.bin"));
+        REQUIRE(json_value(s.get("/api/jobs/" + id).body, "status") == "running");
+    }  // the queue stops: the run is cut off mid-way and the job queued again
+    Service again({}, true, dir.path);
+    const std::string job = wait_for_status(again, id, "succeeded|failed");
+    INFO(job);
+    REQUIRE(json_value(job, "status") == "succeeded");
+    jobs::ParseResult parsed = jobs::parse_job(body, Limits{});
+    REQUIRE(parsed.ok());
+    TempDir whole;
+    REQUIRE(jobs::run_to_folder(parsed.settings, Limits{}, whole.path.string()).ok);
+    std::string a, b, error;
+    REQUIRE(jobs::read_whole_file((whole.path / "stats.csv").string(), &a, &error));
+    REQUIRE(jobs::read_whole_file((jobs_dir / id / "stats.csv").string(), &b, &error));
+    CHECK(a == b);
+    const long rows = static_cast<long>(std::count(a.begin(), a.end(), '\n')) - 1;
+    CHECK(json_number(again.get("/api/jobs/" + id + "/stats").body, "count") == rows);
+}
+
 namespace {
 
 // A real mps-server process on a free port; killed with SIGKILL or SIGTERM.
