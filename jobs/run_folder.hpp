@@ -8,6 +8,8 @@
 //   frames/bounds.txt   xmin xmax zmin zmax particles of frame 0 (walls do not move)
 //   frames.pvd          the .vtp series with times, for ParaView
 //   result.json         the summary, written last
+//   checkpoint.bin      the whole state for a resume (jobs/checkpoint.hpp), and the one
+//   checkpoint.prev.bin before it; recoveries: the server's crash recoveries of the run
 #pragma once
 
 #include <optional>
