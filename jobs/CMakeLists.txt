@@ -14,6 +14,7 @@ add_library(mps_jobs STATIC
   run_folder.cpp
   runner.cpp
   checkpoint.cpp
+  slurm.cpp
   validation_data.cpp
   store.cpp
   store_reads.cpp

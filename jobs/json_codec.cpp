@@ -1054,6 +1054,8 @@ Json job_object(const JobRecord& job, const Links& links) {
     j["result"] = embedded(job.result_json);
     j["error"] = optional_text(job.error);
     j["study"] = optional_text(job.study_id);
+    j["executor"] = job.executor;
+    j["slurm_job_id"] = optional_text(job.slurm_job_id);
     j["links"] = links_object(links);
     return j;
 }

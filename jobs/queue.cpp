@@ -321,6 +321,10 @@ void JobQueue::run_job(const JobRecord& job, const std::shared_ptr<std::atomic<b
         return;
     }
     Settings settings = parsed.settings;
+    if (config_.executor == "slurm") {
+        run_job_on_slurm(job, settings, cancel);
+        return;
+    }
     Storage* storage = config_.storage;
     if (storage) {
         const std::string refused = storage->refuse_new(estimate_output_bytes(settings));
@@ -436,6 +440,72 @@ void JobQueue::run_job(const JobRecord& job, const std::shared_ptr<std::atomic<b
                     result, std::nullopt);
             },
             cancel.get());
+    }
+}
+
+// The slurm executor: the job is a Slurm batch job; this worker only follows its folder.
+// A shutdown leaves the Slurm job running and the row queued: the next start attaches to
+// it (the Slurm job id is in the row), so nothing is submitted twice.
+void JobQueue::run_job_on_slurm(const JobRecord& job, const Settings& settings,
+                                const std::shared_ptr<std::atomic<bool>>& cancel) {
+    const std::string& id = job.id;
+    const std::string dir = job_dir(id);
+    std::vector<StatsRow> pending;
+    long next_row = 0;
+    std::string store_error;
+    auto flush = [&] {
+        if (pending.empty()) return;
+        if (store_.append_stats(id, next_row, pending)) {
+            next_row += static_cast<long>(pending.size());
+            pending.clear();
+        } else if (store_error.empty()) {
+            store_error = "cannot store statistics: " + store_.last_error();
+        }
+    };
+    SlurmHooks hooks;
+    hooks.run.on_stats = [&](const StatsRow& row) {
+        pending.push_back(row);
+        if (pending.size() >= 64) flush();
+    };
+    hooks.run.on_progress = [&](const RunProgress& p) {
+        flush();
+        store_.update_progress(id, p.fraction, p.sim_time, p.step, p.eta_s);
+    };
+    hooks.run.on_frame = [&](long k, double t) {
+        flush();
+        if (!store_.add_frame(id, k, t) && store_error.empty())
+            store_error = "cannot store frame: " + store_.last_error();
+    };
+    hooks.run.should_stop = [&] { return cancel->load(); };
+    hooks.should_detach = [&] { return stopping_.load(); };
+    hooks.on_submitted = [&](const std::string& sid) { store_.set_executor(id, "slurm", sid); };
+    hooks.on_rewind = [&] {
+        pending.clear();
+        next_row = 0;
+        store_.truncate_outputs(id, 0, 0);
+    };
+    const SlurmOutcome out =
+        run_on_slurm(config_.slurm, id, settings, dir, job.slurm_job_id, hooks);
+    flush();
+    if (out.detached) {
+        store_.requeue(id);
+        return;
+    }
+    if (out.ok) {
+        persist(
+            [&] {
+                return store_.finish_job(
+                    id, JobStatus::Succeeded, out.result_json,
+                    store_error.empty() ? std::nullopt : std::optional(store_error));
+            },
+            cancel.get());
+    } else if (out.cancelled) {
+        persist(
+            [&] { return store_.finish_job(id, JobStatus::Cancelled, std::nullopt, std::nullopt); },
+            cancel.get());
+    } else {
+        persist([&] { return store_.finish_job(id, JobStatus::Failed, std::nullopt, out.error); },
+                cancel.get());
     }
 }
 

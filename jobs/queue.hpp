@@ -27,6 +27,7 @@
 #include <thread>
 #include <vector>
 
+#include "jobs/slurm.hpp"
 #include "jobs/storage.hpp"
 #include "jobs/store.hpp"
 
@@ -44,6 +45,10 @@ struct QueueConfig {
     double keep_days = 0;        // finished jobs older than this are removed (0: kept)
     long keep_finished = -1;     // at most this many finished jobs kept (< 0: all)
     double retention_interval_s = 60;
+    // "local": the workers run the jobs; "slurm": each worker submits its job to Slurm
+    // and follows its run folder (jobs/slurm.hpp, docs/cluster.md).
+    std::string executor = "local";
+    SlurmConfig slurm;
 };
 
 // Full: the store or the disk had no room (HTTP 507).
@@ -96,6 +101,8 @@ private:
     void worker_loop();
     void janitor_loop();
     void run_job(const JobRecord& job, const std::shared_ptr<std::atomic<bool>>& cancel);
+    void run_job_on_slurm(const JobRecord& job, const Settings& settings,
+                          const std::shared_ptr<std::atomic<bool>>& cancel);
     // Stops job `id` if it runs (lock held) and waits for it; false on timeout.
     bool stop_running_locked(std::unique_lock<std::mutex>& lock, const std::string& id);
     // Removes the job's folder, counting the bytes freed.

@@ -64,7 +64,9 @@ struct JobRecord {
     std::optional<std::string> result_json;  // result.json once finished
     std::optional<std::string> error;
     std::optional<std::string> study_id;
-    int study_index = -1;  // the combination, in the study's order
+    int study_index = -1;                     // the combination, in the study's order
+    std::string executor = "local";           // "local" or "slurm" (docs/cluster.md)
+    std::optional<std::string> slurm_job_id;  // the Slurm job running it (slurm executor)
 };
 
 // A page of GET /api/jobs: newest first; next is the cursor of the following page.

@@ -69,6 +69,11 @@ const char* const kMigrations[] = {
     R"sql(
     ALTER TABLE gauges ADD COLUMN z REAL;
     )sql",
+    // 5: the executor that runs a job (docs/cluster.md) and, for slurm, its Slurm job id.
+    R"sql(
+    ALTER TABLE jobs ADD COLUMN executor TEXT NOT NULL DEFAULT 'local';
+    ALTER TABLE jobs ADD COLUMN slurm_job_id TEXT;
+    )sql",
 };
 static_assert(sizeof kMigrations / sizeof kMigrations[0] == Store::kSchemaVersion);
 
@@ -495,6 +500,33 @@ bool Store::requeue(const std::string& id) {
             "sim_time = 0, step = 0, eta_s = NULL WHERE id = ? AND status = ?");
     if (!up.bind(to_string(JobStatus::Queued)).bind(id).bind(to_string(JobStatus::Running)).run())
         return set_error("requeue"), false;
+    wrote();
+    return true;
+}
+
+bool Store::set_executor(const std::string& id, const std::string& executor,
+                         const std::optional<std::string>& slurm_job_id) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    Stmt up(db_, "UPDATE jobs SET executor = ?, slurm_job_id = ? WHERE id = ?");
+    if (!up.bind(executor).bind(slurm_job_id).bind(id).run()) return set_error("executor"), false;
+    wrote();
+    return true;
+}
+
+bool Store::truncate_outputs(const std::string& id, long first_row, long first_frame) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    Transaction tx(db_);
+    if (!tx.began()) return set_error("begin"), false;
+    for (const char* sql : {"DELETE FROM surface_stats WHERE job_id = ? AND row >= ?",
+                            "DELETE FROM gauge_stats WHERE job_id = ? AND row >= ?",
+                            "DELETE FROM frames WHERE job_id = ? AND k >= ?"}) {
+        Stmt del(db_, sql);
+        const long from =
+            std::string(sql).find("frames") != std::string::npos ? first_frame : first_row;
+        if (!del.bind(id).bind(static_cast<long long>(from)).run())
+            return set_error("truncate"), false;
+    }
+    if (!tx.commit()) return set_error("commit"), false;
     wrote();
     return true;
 }

@@ -57,7 +57,7 @@ struct StudyPage {
 
 class Store {
 public:
-    static constexpr int kSchemaVersion = 4;
+    static constexpr int kSchemaVersion = 5;
 
     // Opens (creating if needed) and migrates the database at path.
     static std::unique_ptr<Store> open(const std::string& path, std::string* error);
@@ -102,6 +102,12 @@ public:
                     const std::optional<std::string>& error);
     // queued|running -> cancelled. False (and no change) if the job is in another state.
     bool mark_cancelled(const std::string& id);
+    // The executor that runs the job and, for slurm, the Slurm job id (set at submission).
+    bool set_executor(const std::string& id, const std::string& executor,
+                      const std::optional<std::string>& slurm_job_id);
+    // Statistics rows first_row, first_row + 1, ... and frames k >= first_frame removed
+    // (a run that went back to its checkpoint rewrites them).
+    bool truncate_outputs(const std::string& id, long first_row, long first_frame);
     // running -> queued, progress reset (a graceful shutdown stopped it).
     bool requeue(const std::string& id);
     // Jobs left running by a crash: back to queued where resumable(id) says their run can

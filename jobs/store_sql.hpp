@@ -18,7 +18,7 @@ namespace mps::jobs::sql {
 
 const char* const kJobColumns =
     "seq, id, status, created_at, started_at, finished_at, progress, sim_time, step, eta_s, "
-    "params, result, error, study_id, study_index";
+    "params, result, error, study_id, study_index, executor, slurm_job_id";
 
 // "t, step, dt, ...": the statistics columns of engine/stats_row.hpp, as in SQL.
 inline const std::string& stats_sql_columns() {
@@ -115,6 +115,8 @@ inline JobRecord read_job(const Stmt& s) {
     j.error = s.opt_text(12);
     j.study_id = s.opt_text(13);
     j.study_index = static_cast<int>(s.integer(14));
+    j.executor = s.text(15);
+    j.slurm_job_id = s.opt_text(16);
     return j;
 }
 

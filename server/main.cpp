@@ -48,6 +48,8 @@ void usage(FILE* f) {
                  "  the service:        [--max-queued N] [--max-body B] [--max-study-jobs N]\n"
                  "                      [--max-connections N] [--max-data-bytes B]\n"
                  "                      [--min-free-bytes B] [--keep-days D] [--max-jobs N]\n"
+                 "  executor:           [--executor local|slurm] [--slurm-partition P]\n"
+                 "                      [--slurm-account A] [--sbatch-option OPT ...]\n"
                  "env MPS_API_TOKEN: bearer token required on POST and DELETE\n"
                  "docs/api.md describes each flag and its default.\n");
 }
@@ -102,8 +104,10 @@ int main(int argc, char** argv) {
     double keep_days = 0;
     long keep_jobs = -1;
     std::string data_dir = "data", web_dir;
+    mps::jobs::QueueConfig qc;
     const int cores = std::max(1u, std::thread::hardware_concurrency());
     int workers = std::max(1, cores / 2);
+    bool workers_given = false;
 
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
@@ -119,13 +123,26 @@ int main(int argc, char** argv) {
         };
         if (a == "--host" && has_value)
             config.host = argv[++i];
+        else if (a == "--executor" && has_value) {
+            qc.executor = argv[++i];
+            if (qc.executor != "local" && qc.executor != "slurm") {
+                std::fprintf(stderr, "mps-server: --executor is local or slurm\n");
+                return 2;
+            }
+        } else if (a == "--slurm-partition" && has_value)
+            qc.slurm.partition = argv[++i];
+        else if (a == "--slurm-account" && has_value)
+            qc.slurm.account = argv[++i];
+        else if (a == "--sbatch-option" && has_value)
+            qc.slurm.sbatch_options.push_back(argv[++i]);
         else if (a == "--port")
             config.port = static_cast<int>(number(0, 65535));
         else if (a == "--data" && has_value)
             data_dir = argv[++i];
-        else if (a == "--workers")
+        else if (a == "--workers") {
             workers = static_cast<int>(number(1, 256));
-        else if (a == "--web" && has_value)
+            workers_given = true;
+        } else if (a == "--web" && has_value)
             web_dir = argv[++i];
         else if (a == "--allowed-host" && has_value)
             config.allowed_hosts.push_back(argv[++i]);
@@ -206,6 +223,8 @@ int main(int argc, char** argv) {
     const long failed = store->recover_interrupted(
         [&](const std::string& id) {
             const std::string dir = (jobs_dir / id).string();
+            // A Slurm job runs on without the server: attach to it again (or settle it).
+            if (qc.executor == "slurm" && fs::exists(fs::path(dir) / "job.sh")) return true;
             return mps::jobs::can_resume(dir) && mps::jobs::count_recovery(dir);
         },
         &resumed);
@@ -232,8 +251,22 @@ int main(int argc, char** argv) {
     pthread_sigmask(SIG_BLOCK, &signals, nullptr);
     signal(SIGPIPE, SIG_IGN);
 
-    mps::jobs::QueueConfig qc;
-    qc.jobs_dir = (fs::path(data_dir) / "jobs").string();
+    // Under Slurm a worker only follows a batch job: many may be in flight at once.
+    if (qc.executor == "slurm" && !workers_given) workers = 32;
+    qc.jobs_dir = fs::absolute(fs::path(data_dir) / "jobs").string();
+    {
+        std::error_code self_ec;
+        qc.slurm.mps_run =
+            (fs::read_symlink("/proc/self/exe", self_ec).parent_path() / "mps-run").string();
+    }
+    if (qc.executor == "slurm") {
+        std::string why;
+        if (!mps::jobs::slurm_answers(&why))
+            std::fprintf(stderr,
+                         "mps-server: warning: Slurm does not answer (%s); jobs will fail "
+                         "with sbatch's message until it does\n",
+                         why.c_str());
+    }
     qc.workers = workers;
     qc.threads_per_job = std::max(1, cores / workers);
     qc.storage = &storage;
