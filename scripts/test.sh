@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
-# The whole test suite from a clean clone: installs the Debian packages, builds, runs
-# every test (ctest: the Catch2 suites, then the browser tests when present).
+# The whole test suite from a clean clone: installs the Debian packages, builds, starts a
+# one-node Slurm cluster for the slurm executor's tests (stopped at the end), runs every
+# test (ctest: the Catch2 suites, then the browser tests when present).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/install-deps.sh --browser
+scripts/install-deps.sh --browser --cluster
 scripts/build.sh
+CLUSTER_DIR=$(mktemp -d /tmp/mps-slurm-test.XXXXXX)
+trap 'scripts/slurm_cluster.sh stop "$CLUSTER_DIR" || true' EXIT
+eval "$(scripts/slurm_cluster.sh start "$CLUSTER_DIR")"  # exports SLURM_CONF
 cd build
 ctest --output-on-failure --timeout 900 -j1

@@ -7,6 +7,7 @@ if(TARGET mps_http)
     ${CMAKE_CURRENT_LIST_DIR}/test_server.cpp
     ${CMAKE_CURRENT_LIST_DIR}/test_server_limits.cpp
     ${CMAKE_CURRENT_LIST_DIR}/test_http_core.cpp
+    ${CMAKE_CURRENT_LIST_DIR}/test_slurm.cpp
     ${CMAKE_CURRENT_LIST_DIR}/json_probe.cpp
   )
   find_package(SQLite3 REQUIRED)
