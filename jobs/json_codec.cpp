@@ -1074,17 +1074,23 @@ std::string job_page_to_json(const JobPage& page, const JobLinks& links, int ind
 
 std::string health_to_json(const HealthInfo& h, int indent) {
     auto known = [](long long v) { return v >= 0 ? Json(v) : Json(nullptr); };
-    return dump({{"status", h.problems.empty() ? h.status : std::string("degraded")},
-                 {"problems", h.problems},
-                 {"queued", h.queued},
-                 {"running", h.running},
-                 {"workers", h.workers},
-                 {"version", h.version},
-                 {"disk",
-                  {{"used_bytes", known(h.data_bytes)},
-                   {"quota_bytes", h.data_quota > 0 ? Json(h.data_quota) : Json(nullptr)},
-                   {"free_bytes", known(h.free_bytes)}}}},
-                indent);
+    return dump(
+        {{"status", h.problems.empty() ? h.status : std::string("degraded")},
+         {"problems", h.problems},
+         {"queued", h.queued},
+         {"running", h.running},
+         {"workers", h.workers},
+         {"version", h.version},
+         {"disk",
+          {{"used_bytes", known(h.data_bytes)},
+           {"quota_bytes", h.data_quota > 0 ? Json(h.data_quota) : Json(nullptr)},
+           {"free_bytes", known(h.free_bytes)}}},
+         {"executor", h.executor},
+         {"slurm", h.executor == "slurm"
+                       ? Json{{"answers", h.slurm_answers},
+                              {"message", h.slurm_answers ? Json(nullptr) : Json(h.slurm_message)}}
+                       : Json(nullptr)}},
+        indent);
 }
 
 std::string problem_to_json(int status, const std::string& title, const std::string& detail,

@@ -443,6 +443,33 @@ void JobQueue::run_job(const JobRecord& job, const std::shared_ptr<std::atomic<b
     }
 }
 
+bool JobQueue::slurm_answers(std::string* why) {
+    auto cached = [&](bool* fresh) {
+        std::lock_guard<std::mutex> lock(slurm_cache_);
+        *fresh = slurm_checked_once_ &&
+                 std::chrono::steady_clock::now() - slurm_checked_ < std::chrono::seconds(10);
+        if (why) *why = slurm_checked_once_ ? slurm_why_ : "not asked yet";
+        return slurm_ok_;
+    };
+    bool fresh = false;
+    const bool ok = cached(&fresh);
+    if (fresh) return ok;
+    // One sinfo at a time: a request that finds another asking gets the last answer.
+    std::unique_lock<std::mutex> probe(slurm_probe_, std::try_to_lock);
+    if (!probe.owns_lock()) return ok;
+    std::string message;
+    const bool answers = jobs::slurm_answers(&message);
+    {
+        std::lock_guard<std::mutex> lock(slurm_cache_);
+        slurm_ok_ = answers;
+        slurm_why_ = message;
+        slurm_checked_ = std::chrono::steady_clock::now();
+        slurm_checked_once_ = true;
+    }
+    if (why) *why = message;
+    return answers;
+}
+
 // The slurm executor: the job is a Slurm batch job; this worker only follows its folder.
 // A shutdown leaves the Slurm job running and the row queued: the next start attaches to
 // it (the Slurm job id is in the row), so nothing is submitted twice.
@@ -450,6 +477,7 @@ void JobQueue::run_job_on_slurm(const JobRecord& job, const Settings& settings,
                                 const std::shared_ptr<std::atomic<bool>>& cancel) {
     const std::string& id = job.id;
     const std::string dir = job_dir(id);
+    store_.set_executor(id, "slurm", job.slurm_job_id);
     std::vector<StatsRow> pending;
     long next_row = 0;
     std::string store_error;

@@ -18,6 +18,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <map>
 #include <memory>
@@ -63,6 +64,10 @@ public:
     JobQueue& operator=(const JobQueue&) = delete;
 
     void start();
+    const std::string& executor() const { return config_.executor; }
+    // slurm: whether sinfo answers, run at most every 10 s (the health check's answer is
+    // cached: a client polling /api/health starts no more processes than that).
+    bool slurm_answers(std::string* why);
     // Makes every wait of cancel/remove return and every run stop at its next step; the
     // workers are joined by stop(). Idempotent; safe from any thread.
     void begin_stop();
@@ -119,6 +124,11 @@ private:
     std::vector<std::thread> threads_;
     std::thread janitor_;
     mutable std::mutex mutex_;
+    std::mutex slurm_probe_;  // one sinfo at a time
+    std::mutex slurm_cache_;  // its last answer, below
+    std::chrono::steady_clock::time_point slurm_checked_{};
+    bool slurm_ok_ = false, slurm_checked_once_ = false;
+    std::string slurm_why_;
     std::condition_variable wake_;  // a job was queued, or stop()
     std::condition_variable done_;  // a running job ended
     std::condition_variable janitor_wake_;

@@ -83,6 +83,9 @@ struct HealthInfo {
     int workers = 0;
     std::string version;
     long long data_bytes = -1, data_quota = 0, free_bytes = -1;  // -1 / 0: unknown / none
+    std::string executor = "local";                              // "local" or "slurm"
+    bool slurm_answers = false;  // slurm: whether sinfo answered (at most 10 s ago)
+    std::string slurm_message;   // slurm: what sinfo said when it did not
 };
 
 // GET /api/jobs/{id}/frames. Bounds are those of frame 0 (walls do not move), absent

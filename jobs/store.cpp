@@ -336,13 +336,18 @@ std::optional<JobRecord> Store::get_job(const std::string& id) {
     return found.front();
 }
 
-JobPage Store::list_jobs(std::optional<JobStatus> status, int limit, long long cursor) {
+JobPage Store::list_jobs(std::optional<JobStatus> status, int limit, long long cursor,
+                         const std::optional<std::string>& executor) {
     Reader r(*this);
     std::string where = "WHERE 1";
     std::vector<std::string> args;
     if (status) {
         where += " AND status = ?";
         args.push_back(to_string(*status));
+    }
+    if (executor) {
+        where += " AND executor = ?";
+        args.push_back(*executor);
     }
     if (cursor > 0) where += " AND seq < " + std::to_string(cursor);
     JobPage page;

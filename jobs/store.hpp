@@ -82,7 +82,8 @@ public:
                               const std::optional<StudyRecord>& study = std::nullopt);
     std::optional<JobRecord> get_job(const std::string& id);
     // Newest first, of any status or of one. cursor: the seq after which to continue (0: start).
-    JobPage list_jobs(std::optional<JobStatus> status, int limit, long long cursor);
+    JobPage list_jobs(std::optional<JobStatus> status, int limit, long long cursor,
+                      const std::optional<std::string>& executor = std::nullopt);
     long count_status(JobStatus status);
     // The output estimates of the queued and running jobs, by id (for the disk quota:
     // what they will still write).

@@ -407,6 +407,11 @@ void HttpServer::Impl::routes_service() {
         }
         if (store.writes_failing())
             h.problems.push_back("the database cannot be written: the disk is full");
+        h.executor = queue.executor();
+        if (h.executor == "slurm") {
+            h.slurm_answers = queue.slurm_answers(&h.slurm_message);
+            if (!h.slurm_answers) h.problems.push_back("Slurm does not answer: " + h.slurm_message);
+        }
         json(res, 200, jobs::health_to_json(h));
     });
     router.add("GET", "/api/presets",
@@ -446,12 +451,18 @@ void HttpServer::Impl::routes_jobs() {
             status = jobs::parse_job_status(req.param("status"));
             if (!status) errors.push_back({"status", "must be one of " + jobs::job_status_list()});
         }
+        std::optional<std::string> executor;
+        if (req.has_param("executor")) {
+            executor = req.param("executor");
+            if (*executor != "local" && *executor != "slurm")
+                errors.push_back({"executor", "must be local or slurm"});
+        }
         const long long limit = list_limit(req, 50, 200, errors);
         const long long cursor = cursor_param(req, "cursor", errors);
         if (!errors.empty()) return problem(res, 422, "invalid query parameters", errors);
         json(res, 200,
-             jobs::job_page_to_json(store.list_jobs(status, static_cast<int>(limit), cursor),
-                                    job_links));
+             jobs::job_page_to_json(
+                 store.list_jobs(status, static_cast<int>(limit), cursor, executor), job_links));
     });
 
     router.add("GET", kJobs + "/{id}", [this](Request& req, Response& res) {

@@ -146,7 +146,12 @@ TEST_CASE("slurm executor: jobs and a study run as Slurm jobs, cancel is scancel
     }
     INFO(study);
     CHECK(json_value(study, "succeeded") == "6");
-    const std::string list = s.get("/api/jobs?limit=10");
+    const std::string health = s.get("/api/health");
+    CHECK(json_value(health, "executor") == "slurm");
+    CHECK(json_value(health, "answers") == "true");
+    const std::string list = s.get("/api/jobs?limit=10&executor=slurm");
+    CHECK(json_value(s.get("/api/jobs?executor=local"), "jobs") == "[]");
+    CHECK(s.get("/api/jobs?executor=pbs").find("must be local or slurm") != std::string::npos);
     CHECK(json_value(list, "executor") == "slurm");
     const std::string first = json_value(list, "slurm_job_id");
     CHECK(!first.empty());
@@ -234,5 +239,9 @@ TEST_CASE("slurm executor: sbatch failing fails the job with Slurm's message, th
     INFO(job);
     CHECK(json_value(job, "status") == "failed");
     CHECK(json_value(job, "error").rfind("sbatch failed: ", 0) == 0);
-    CHECK(json_value(s.get("/api/health"), "status").size() > 0);
+    const std::string health = s.get("/api/health");
+    INFO(health);
+    CHECK(json_value(health, "executor") == "slurm");
+    CHECK(json_value(health, "answers") == "false");
+    CHECK(json_value(health, "status") == "degraded");
 }
