@@ -337,7 +337,8 @@ SlurmOutcome run_on_slurm(const SlurmConfig& cfg, const std::string& job_id, con
     };
     const auto poll = std::chrono::milliseconds(static_cast<long>(cfg.poll_s * 1000));
     bool cancel_sent = false;
-    for (;;) {
+    // The folder is read every poll; Slurm asked (a process started) every fourth.
+    for (long round = 0;; ++round) {
         if (!cancel_sent && hooks.run.should_stop && hooks.run.should_stop()) {
             run_command({"scancel", sid}, 60);
             cancel_sent = true;
@@ -346,6 +347,10 @@ SlurmOutcome run_on_slurm(const SlurmConfig& cfg, const std::string& job_id, con
         if (hooks.should_detach && hooks.should_detach()) {
             out.detached = true;
             return out;
+        }
+        if (round % 4 != 0 && !cancel_sent) {
+            std::this_thread::sleep_for(poll);
+            continue;
         }
         const std::string state = squeue_state(sid);
         const bool gone = state.empty() || state == "COMPLETED" || state == "FAILED" ||
