@@ -4,10 +4,11 @@
 # test (ctest: the Catch2 suites, then the browser tests when present).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+ROOT=$(pwd)
 scripts/install-deps.sh --browser --cluster
 scripts/build.sh
 CLUSTER_DIR=$(mktemp -d /tmp/mps-slurm-test.XXXXXX)
-trap 'scripts/slurm_cluster.sh stop "$CLUSTER_DIR" || true' EXIT
-eval "$(scripts/slurm_cluster.sh start "$CLUSTER_DIR")"  # exports SLURM_CONF
+trap '"$ROOT/scripts/slurm_cluster.sh" stop "$CLUSTER_DIR" || true; rm -rf "$CLUSTER_DIR"' EXIT
+eval "$("$ROOT/scripts/slurm_cluster.sh" start "$CLUSTER_DIR")"  # exports SLURM_CONF
 cd build
 ctest --output-on-failure --timeout 900 -j1
