@@ -478,6 +478,7 @@ void JobQueue::run_job_on_slurm(const JobRecord& job, const Settings& settings,
     const std::string& id = job.id;
     const std::string dir = job_dir(id);
     store_.set_executor(id, "slurm", job.slurm_job_id);
+    const long long bytes_before = folder_bytes(dir);  // counted already (a re-attach)
     std::vector<StatsRow> pending;
     long next_row = 0;
     std::string store_error;
@@ -515,6 +516,9 @@ void JobQueue::run_job_on_slurm(const JobRecord& job, const Settings& settings,
     const SlurmOutcome out =
         run_on_slurm(config_.slurm, id, settings, dir, job.slurm_job_id, hooks);
     flush();
+    // What the run wrote counts against the data folder's quota once it is there (the
+    // server's per-run budgets do not apply: Slurm's --time bounds the run).
+    if (config_.storage) config_.storage->add(folder_bytes(dir) - bytes_before);
     if (out.detached) {
         store_.requeue(id);
         return;
