@@ -10,6 +10,8 @@
 //   result.json         the summary, written last
 //   checkpoint.bin      the whole state for a resume (jobs/checkpoint.hpp), and the one
 //   checkpoint.prev.bin before it; recoveries: the server's crash recoveries of the run
+//   job.sh, slurm-params.json, attempt, slurm-N.out: the slurm executor's batch script,
+//   the parameters it runs, its current attempt, Slurm's output (jobs/slurm.hpp)
 #pragma once
 
 #include <optional>
