@@ -568,7 +568,7 @@ bool is_group(const std::string& key) {
 }
 
 // The two keys of the {"preset", "params"} form of a job.
-const std::vector<std::string> kJobKeys = {"preset", "params"};
+const std::vector<std::string> kJobKeys = {"preset", "params", "priority"};
 
 std::string unknown_key_message(const std::string& key, bool job_keys_too) {
     if (key.size() > kMaxSuggestKey) return "unknown parameter";
@@ -706,7 +706,8 @@ void read_job(const Document& doc, ParseResult& r) {
         r.errors.push_back({"", "a job must be a JSON object, got " + describe(body)});
         return;
     }
-    const bool wrapped = body.contains("preset") || body.contains("params");
+    const bool wrapped =
+        body.contains("preset") || body.contains("params") || body.contains("priority");
     for (std::string key : doc.duplicate_keys) {
         if (wrapped && key.rfind("params.", 0) == 0) key = key.substr(7);
         r.errors.push_back({key, "given more than once"});
@@ -726,7 +727,14 @@ void read_job(const Document& doc, ParseResult& r) {
     for (const auto& item : body.items()) {
         const std::string& key = item.key();
         if (key == "preset") continue;
-        if (key == "params") {
+        if (key == "priority") {
+            const Json& v = item.value();
+            if (v.is_number_integer() && v.get<long long>() >= -100 && v.get<long long>() <= 100)
+                r.priority = static_cast<int>(v.get<long long>());
+            else
+                r.errors.push_back(
+                    {"priority", "must be an integer in [-100, 100], got " + describe(v)});
+        } else if (key == "params") {
             if (item.value().is_object())
                 apply_params(item.value(), "", r.settings, r.errors, false);
             else
@@ -1054,6 +1062,7 @@ Json job_object(const JobRecord& job, const Links& links) {
     j["result"] = embedded(job.result_json);
     j["error"] = optional_text(job.error);
     j["study"] = optional_text(job.study_id);
+    j["priority"] = job.priority;
     j["executor"] = job.executor;
     j["slurm_job_id"] = optional_text(job.slurm_job_id);
     j["links"] = links_object(links);

@@ -40,6 +40,9 @@ struct ParseResult {
     // True when the text is not JSON at all (a single error with field ""); an HTTP
     // server answers 400 for this and 422 for the other errors.
     bool syntax_error = false;
+    // A job body's "priority" (beside "preset" and "params"): -100..100, 0 by default; a
+    // higher one is run first (docs/api.md).
+    int priority = 0;
 
     bool ok() const { return errors.empty(); }
 };

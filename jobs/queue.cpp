@@ -101,7 +101,8 @@ void JobQueue::stop() {
 CreateOutcome JobQueue::submit(const std::vector<Settings>& runs, long max_queued,
                                std::vector<JobRecord>* created,
                                const std::optional<StudyRecord>& study,
-                               const std::vector<int>& study_indices, std::string* why) {
+                               const std::vector<int>& study_indices, std::string* why,
+                               int priority) {
     std::vector<NewJob> jobs;
     long long bytes = 0;
     for (std::size_t i = 0; i < runs.size(); ++i) {
@@ -109,7 +110,7 @@ CreateOutcome JobQueue::submit(const std::vector<Settings>& runs, long max_queue
         const long long estimate = estimate_output_bytes(s);
         bytes += estimate;
         jobs.push_back({settings_to_json(s, -1), PointColumns::of(s.output),
-                        i < study_indices.size() ? study_indices[i] : -1, estimate});
+                        i < study_indices.size() ? study_indices[i] : -1, estimate, priority});
     }
     if (config_.storage) {
         const std::string refused = config_.storage->refuse_new(bytes, pending_output());
@@ -514,7 +515,7 @@ void JobQueue::run_job_on_slurm(const JobRecord& job, const Settings& settings,
         store_.truncate_outputs(id, 0, 0);
     };
     const SlurmOutcome out =
-        run_on_slurm(config_.slurm, id, settings, dir, job.slurm_job_id, hooks);
+        run_on_slurm(config_.slurm, id, settings, dir, job.slurm_job_id, hooks, job.priority);
     flush();
     // What the run wrote counts against the data folder's quota once it is there (the
     // server's per-run budgets do not apply: Slurm's --time bounds the run).

@@ -81,7 +81,8 @@ public:
     CreateOutcome submit(const std::vector<Settings>& runs, long max_queued,
                          std::vector<JobRecord>* created,
                          const std::optional<StudyRecord>& study = std::nullopt,
-                         const std::vector<int>& study_indices = {}, std::string* why = nullptr);
+                         const std::vector<int>& study_indices = {}, std::string* why = nullptr,
+                         int priority = 0);
     // Cancels a queued or running job; waits up to 2 s for a running one to stop, so that
     // *job (the job after the call) usually carries its partial result.
     CancelOutcome cancel(const std::string& id, std::optional<JobRecord>* job);

@@ -67,6 +67,7 @@ struct JobRecord {
     int study_index = -1;                     // the combination, in the study's order
     std::string executor = "local";           // "local" or "slurm" (docs/cluster.md)
     std::optional<std::string> slurm_job_id;  // the Slurm job running it (slurm executor)
+    int priority = 0;                         // -100..100, higher runs first
 };
 
 // A page of GET /api/jobs: newest first; next is the cursor of the following page.

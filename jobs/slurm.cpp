@@ -250,7 +250,7 @@ SlurmRequest slurm_request(const Settings& s) {
 
 SlurmOutcome run_on_slurm(const SlurmConfig& cfg, const std::string& job_id, const Settings& s,
                           const std::string& dir, const std::optional<std::string>& attach_to,
-                          const SlurmHooks& hooks) {
+                          const SlurmHooks& hooks, int priority) {
     SlurmOutcome out;
     const RunFolder folder(dir);
     std::string sid;
@@ -273,6 +273,7 @@ SlurmOutcome run_on_slurm(const SlurmConfig& cfg, const std::string& job_id, con
                                          "--cpus-per-task=" + std::to_string(req.cpus),
                                          "--mem=" + std::to_string(req.memory_mb) + "M",
                                          "--time=" + std::to_string(req.minutes)};
+        if (priority < 0) argv.push_back("--nice=" + std::to_string(-priority));
         if (!cfg.partition.empty()) argv.push_back("--partition=" + cfg.partition);
         if (!cfg.account.empty()) argv.push_back("--account=" + cfg.account);
         for (const std::string& o : cfg.sbatch_options) argv.push_back(o);

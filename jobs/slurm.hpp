@@ -62,8 +62,10 @@ struct SlurmHooks {
 
 // Submits the run (or, with attach_to, follows the Slurm job already running it) and
 // follows it to its end.
+// priority: the job's; a negative one is also sbatch's --nice (a positive one only orders
+// the server's own queue: raising a job above others' needs Slurm's operator).
 SlurmOutcome run_on_slurm(const SlurmConfig& cfg, const std::string& job_id, const Settings& s,
                           const std::string& dir, const std::optional<std::string>& attach_to,
-                          const SlurmHooks& hooks);
+                          const SlurmHooks& hooks, int priority = 0);
 
 }  // namespace mps::jobs

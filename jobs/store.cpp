@@ -74,6 +74,10 @@ const char* const kMigrations[] = {
     ALTER TABLE jobs ADD COLUMN executor TEXT NOT NULL DEFAULT 'local';
     ALTER TABLE jobs ADD COLUMN slurm_job_id TEXT;
     )sql",
+    // 6: a job's priority (higher runs first).
+    R"sql(
+    ALTER TABLE jobs ADD COLUMN priority INTEGER NOT NULL DEFAULT 0;
+    )sql",
 };
 static_assert(sizeof kMigrations / sizeof kMigrations[0] == Store::kSchemaVersion);
 
@@ -289,7 +293,7 @@ CreateOutcome Store::insert_jobs(const std::vector<NewJob>& jobs, long max_queue
     }
     Stmt ins(db_,
              "INSERT INTO jobs (id, status, created_at, params, study_id, study_index, "
-             "output_bytes) VALUES (?, ?, ?, ?, ?, ?, ?)");
+             "output_bytes, priority) VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
     Stmt gauge(db_, "INSERT INTO gauges (job_id, k, x, z) VALUES (?, ?, ?, ?)");
     std::vector<std::string> ids;
     const std::string now = now_iso8601();
@@ -302,7 +306,8 @@ CreateOutcome Store::insert_jobs(const std::vector<NewJob>& jobs, long max_queue
             .bind(job.params_json)
             .bind(study ? std::optional<std::string>(study->id) : std::nullopt)
             .bind(job.study_index)
-            .bind(job.output_bytes);
+            .bind(job.output_bytes)
+            .bind(job.priority);
         if (!ins.run()) return set_error("insert job"), CreateOutcome::Error;
         const PointColumns& pc = job.points;
         for (std::size_t k = 0; k < pc.size(); ++k) {
@@ -379,7 +384,7 @@ std::optional<JobRecord> Store::claim_next() {
     std::lock_guard<std::mutex> lock(mutex_);
     Transaction tx(db_);
     if (!tx.began()) return set_error("begin"), std::nullopt;
-    Stmt q(db_, "SELECT id FROM jobs WHERE status = ? ORDER BY seq LIMIT 1");
+    Stmt q(db_, "SELECT id FROM jobs WHERE status = ? ORDER BY priority DESC, seq LIMIT 1");
     if (q.bind(to_string(JobStatus::Queued)).step() != SQLITE_ROW) return std::nullopt;
     const std::string id = q.text(0);
     Stmt up(db_,

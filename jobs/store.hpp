@@ -35,6 +35,7 @@ struct NewJob {
     PointColumns points;      // output.gauges and output.pressure_probes: the point columns
     int study_index = -1;
     long long output_bytes = 0;  // estimate_output_bytes: what the run will write
+    int priority = 0;            // higher first (claim_next)
 };
 
 // Full: the disk (or the data folder's quota) has no room for it: HTTP 507.
@@ -57,7 +58,7 @@ struct StudyPage {
 
 class Store {
 public:
-    static constexpr int kSchemaVersion = 5;
+    static constexpr int kSchemaVersion = 6;
 
     // Opens (creating if needed) and migrates the database at path.
     static std::unique_ptr<Store> open(const std::string& path, std::string* error);

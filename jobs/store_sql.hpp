@@ -18,7 +18,7 @@ namespace mps::jobs::sql {
 
 const char* const kJobColumns =
     "seq, id, status, created_at, started_at, finished_at, progress, sim_time, step, eta_s, "
-    "params, result, error, study_id, study_index, executor, slurm_job_id";
+    "params, result, error, study_id, study_index, executor, slurm_job_id, priority";
 
 // "t, step, dt, ...": the statistics columns of engine/stats_row.hpp, as in SQL.
 inline const std::string& stats_sql_columns() {
@@ -117,6 +117,7 @@ inline JobRecord read_job(const Stmt& s) {
     j.study_index = static_cast<int>(s.integer(14));
     j.executor = s.text(15);
     j.slurm_job_id = s.opt_text(16);
+    j.priority = static_cast<int>(s.integer(17));
     return j;
 }
 

@@ -427,8 +427,8 @@ void HttpServer::Impl::routes_jobs() {
         if (!parsed.ok()) return problem(res, 422, "invalid parameters: see errors", parsed.errors);
         std::vector<jobs::JobRecord> created;
         std::string why;
-        switch (
-            queue.submit({parsed.settings}, config.max_queued, &created, std::nullopt, {}, &why)) {
+        switch (queue.submit({parsed.settings}, config.max_queued, &created, std::nullopt, {}, &why,
+                             parsed.priority)) {
         case jobs::CreateOutcome::QueueFull:
             res.set_header("Retry-After", "30");
             return problem(res, 503,

@@ -670,3 +670,23 @@ TEST_CASE("docs/api.md documents every statistics column with its unit, in order
         last = at;
     }
 }
+
+TEST_CASE("a job's priority: an integer in [-100, 100] beside preset and params", "[params]") {
+    const Limits limits;
+    ParseResult r = parse_job(R"({"preset": "dam-break", "priority": 7})", limits);
+    CHECK(r.ok());
+    CHECK(r.priority == 7);
+    r = parse_job(R"({"params": {"time": {"end": 0.1}}, "priority": -100})", limits);
+    CHECK(r.ok());
+    CHECK(r.priority == -100);
+    CHECK(parse_job(R"({"preset": "dam-break"})", limits).priority == 0);
+    for (const char* bad :
+         {R"({"priority": 101})", R"({"priority": "high"})", R"({"priority": 1.5})",
+          R"({"preset": "dam-break", "priority": null})"}) {
+        INFO(bad);
+        r = parse_job(bad, limits);
+        REQUIRE(r.errors.size() == 1);
+        CHECK(r.errors[0].field == "priority");
+        CHECK(r.errors[0].message.find("[-100, 100]") != std::string::npos);
+    }
+}

@@ -371,6 +371,21 @@ TEST_CASE("server: paging through the job list", "[server]") {
     CHECK(json_at(s.get("/api/jobs?status=running").body, "jobs") == "[]");
 }
 
+TEST_CASE("server: a job's priority is taken, shown and checked", "[server]") {
+    Service s({}, false);  // no workers: the jobs stay queued
+    HttpResponse r = s.post("/api/jobs", R"({"preset": "dam-break", "params":
+        {"particle_spacing": 0.02, "time": {"end": 0.05}}, "priority": 9})");
+    REQUIRE(r.status == 201);
+    CHECK(json_value(r.body, "priority") == "9");
+    CHECK(json_value(s.get("/api/jobs/" + json_value(r.body, "id")).body, "priority") == "9");
+    r = s.post("/api/jobs", R"({"preset": "dam-break", "priority": 1000})");
+    CHECK(r.status == 422);
+    CHECK(json_value(r.body, "field") == "priority");
+    r = s.post("/api/jobs", kSmallJob);
+    REQUIRE(r.status == 201);
+    CHECK(json_value(r.body, "priority") == "0");
+}
+
 TEST_CASE("server: restart repairs a job a crash left running", "[server][recovery]") {
     TempDir dir;
     std::string id, waiting;

@@ -634,3 +634,28 @@ TEST_CASE("queue: the quota counts what queued jobs will write", "[queue][storag
     CHECK(queue.pending_output() == 2 * each);
     CHECK(queue.submit({small.settings}, 10, &created) == CreateOutcome::Created);
 }
+
+TEST_CASE("store: queued jobs are claimed by priority, then in the order they came", "[store]") {
+    TempDir dir;
+    auto store = open_store(dir);
+    std::vector<NewJob> jobs;
+    for (int p : {0, 5, -5, 5, 0}) {
+        NewJob j = small_job();
+        j.priority = p;
+        jobs.push_back(j);
+    }
+    std::vector<JobRecord> created;
+    REQUIRE(store->create_jobs(jobs, 10, &created) == CreateOutcome::Created);
+    REQUIRE(created.size() == 5);
+    std::vector<std::string> order;
+    std::vector<int> priorities;
+    while (auto job = store->claim_next()) {
+        order.push_back(job->id);
+        priorities.push_back(job->priority);
+    }
+    CHECK(priorities == std::vector<int>{5, 5, 0, 0, -5});
+    // 5 (second), 5 (fourth), 0 (first), 0 (fifth), -5 (third).
+    const std::vector<std::string> expected = {created[1].id, created[3].id, created[0].id,
+                                               created[4].id, created[2].id};
+    CHECK(order == expected);
+}
