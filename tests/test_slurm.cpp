@@ -163,11 +163,15 @@ TEST_CASE("slurm executor: jobs and a study run as Slurm jobs, cancel is scancel
     const std::string id = json_value(r.body, "id");
     REQUIRE(json_value(s.wait(id, "running"), "status") == "running");
     std::string slurm_id;
-    for (int i = 0; i < 100 && slurm_id.empty(); ++i) {
+    for (int i = 0; i < 100 && (slurm_id.empty() || slurm_id == "null"); ++i) {
         slurm_id = json_value(s.get("/api/jobs/" + id), "slurm_job_id");
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
+    REQUIRE(slurm_id.find_first_not_of("0123456789") == std::string::npos);
     REQUIRE(!slurm_id.empty());
+    // Slurm lists it before the cancel, and not after.
+    CHECK(jobs::run_command({"squeue", "-h", "-j", slurm_id}, 30).out.find(slurm_id) !=
+          std::string::npos);
     REQUIRE(s.post("/api/jobs/" + id + "/cancel", "").status < 300);
     CHECK(json_value(s.wait(id, "cancelled|failed|succeeded"), "status") == "cancelled");
     const jobs::CommandResult q = jobs::run_command({"squeue", "-h", "-j", slurm_id}, 30);
@@ -192,6 +196,7 @@ TEST_CASE("slurm executor: a requeued job and a killed server both resume, same 
         REQUIRE(fs::exists(folder / "checkpoint.prev.bin"));
         slurm_id = json_value(s.get("/api/jobs/" + id), "slurm_job_id");
         REQUIRE(!slurm_id.empty());
+        REQUIRE(slurm_id.find_first_not_of("0123456789") == std::string::npos);
         // Slurm requeues the running job (as after a node failure); it would wait 2 min to
         // be eligible again, so it is made eligible now.
         REQUIRE(jobs::run_command({"scontrol", "requeue", slurm_id}, 30).status == 0);
@@ -219,6 +224,45 @@ TEST_CASE("slurm executor: a requeued job and a killed server both resume, same 
     const std::string expected = stats_in_one_go(folder);
     CHECK(slurp(folder / "stats.csv") == expected);
     const long rows = static_cast<long>(std::count(expected.begin(), expected.end(), '\n')) - 1;
+    CHECK(json_number(again.get("/api/jobs/" + id + "/stats"), "count") == rows);
+}
+
+TEST_CASE("slurm executor: a job that ended while the server was down is settled on restart",
+          "[slurm]") {
+    REQUIRE(cluster_up());
+    test::ScratchDir dir("slurm_settle_");
+    std::string id, slurm_id;
+    {
+        SlurmServer s(dir.path);
+        REQUIRE(s.port > 0);
+        server::HttpResponse r =
+            s.post("/api/jobs", R"({"preset": "dam-break", "params": {"time": {"end": 0.3}}})");
+        REQUIRE(r.status == 201);
+        id = json_value(r.body, "id");
+        for (int i = 0; i < 600 && (slurm_id.empty() || slurm_id == "null"); ++i) {
+            slurm_id = json_value(s.get("/api/jobs/" + id), "slurm_job_id");
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+        REQUIRE(!slurm_id.empty());
+        REQUIRE(slurm_id.find_first_not_of("0123456789") == std::string::npos);
+        CHECK(WIFSIGNALED(s.stop(SIGKILL)));
+    }
+    // The Slurm job runs to its end with no server watching.
+    for (int i = 0; i < 1200; ++i) {
+        const std::string q = jobs::run_command({"squeue", "-h", "-j", slurm_id}, 30).out;
+        if (q.find(slurm_id) == std::string::npos) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    INFO(slurp(dir.path / "jobs" / id / ("slurm-" + slurm_id + ".out")));
+    REQUIRE(fs::exists(dir.path / "jobs" / id / "result.json"));
+    SlurmServer again(dir.path);
+    REQUIRE(again.port > 0);
+    const std::string job = again.wait(id, "succeeded|failed|cancelled", 60);
+    INFO(job);
+    CHECK(json_value(job, "status") == "succeeded");
+    CHECK(json_value(job, "slurm_job_id") == slurm_id);
+    const std::string stats = slurp(dir.path / "jobs" / id / "stats.csv");
+    const long rows = static_cast<long>(std::count(stats.begin(), stats.end(), '\n')) - 1;
     CHECK(json_number(again.get("/api/jobs/" + id + "/stats"), "count") == rows);
 }
 
