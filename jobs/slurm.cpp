@@ -206,7 +206,18 @@ std::string squeue_state(const std::string& sid) {
 // JobState and ExitCode of an ended job, from scontrol (while Slurm remembers it).
 std::string ended_state(const std::string& sid) {
     const CommandResult r = run_command({"scontrol", "-o", "show", "job", sid}, 30);
-    if (r.status != 0) return "unknown (no longer known to Slurm)";
+    if (r.status != 0) {
+        // Gone from the controller's memory: the accounting database, where there is one.
+        const CommandResult a =
+            run_command({"sacct", "-n", "-X", "-P", "-j", sid, "-o", "State,ExitCode"}, 30);
+        const std::string line = trimmed(a.out.substr(0, a.out.find('\n')));
+        if (a.status == 0 && !line.empty()) {
+            const size_t bar = line.find('|');
+            return line.substr(0, bar) + " (exit code " +
+                   (bar == std::string::npos ? "?" : line.substr(bar + 1)) + ", from sacct)";
+        }
+        return "unknown (no longer known to Slurm)";
+    }
     auto field = [&](const std::string& key) {
         const size_t k = r.out.find(key + "=");
         if (k == std::string::npos) return std::string("?");
@@ -317,6 +328,7 @@ SlurmOutcome run_on_slurm(const SlurmConfig& cfg, const std::string& job_id, con
             last_step = row.step;
             if (hooks.run.on_stats) hooks.run.on_stats(row);
         }
+        const long frames_before = frames;
         while (folder.has_frame(frames)) {
             Frame f;
             std::string why;
@@ -324,7 +336,8 @@ SlurmOutcome run_on_slurm(const SlurmConfig& cfg, const std::string& job_id, con
             if (hooks.run.on_frame) hooks.run.on_frame(frames, f.t);
             ++frames;
         }
-        if (hooks.run.on_progress) {
+        // Progress only when the run moved: a job waiting in Slurm's queue costs no writes.
+        if (hooks.run.on_progress && (!rows.empty() || frames != frames_before)) {
             RunProgress p;
             p.sim_time = last_t;
             p.end_time = s.time.end;
@@ -338,7 +351,9 @@ SlurmOutcome run_on_slurm(const SlurmConfig& cfg, const std::string& job_id, con
     };
     const auto poll = std::chrono::milliseconds(static_cast<long>(cfg.poll_s * 1000));
     bool cancel_sent = false;
-    // The folder is read every poll; Slurm asked (a process started) every fourth.
+    // The folder is read every poll; Slurm asked (a process started) every fourth, and
+    // every eighth while the job waits in Slurm's queue (it writes nothing meanwhile).
+    long next_ask = 0;
     for (long round = 0;; ++round) {
         if (!cancel_sent && hooks.run.should_stop && hooks.run.should_stop()) {
             run_command({"scancel", sid}, 60);
@@ -349,7 +364,7 @@ SlurmOutcome run_on_slurm(const SlurmConfig& cfg, const std::string& job_id, con
             out.detached = true;
             return out;
         }
-        if (round % 4 != 0 && !cancel_sent) {
+        if (round < next_ask && !cancel_sent) {
             std::this_thread::sleep_for(poll);
             continue;
         }
@@ -358,6 +373,7 @@ SlurmOutcome run_on_slurm(const SlurmConfig& cfg, const std::string& job_id, con
                           state == "CANCELLED" || state == "TIMEOUT" || state == "OUT_OF_MEMORY" ||
                           state == "BOOT_FAIL" || state == "DEADLINE";
         if (gone) break;
+        next_ask = round + (state == "PENDING" ? 8 : 4);
         std::this_thread::sleep_for(poll);
     }
     ingest();
