@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -22,6 +23,8 @@
 #include "jobs/params.hpp"
 #include "jobs/run_folder.hpp"
 
+extern char** environ;
+
 namespace mps::jobs {
 namespace fs = std::filesystem;
 
@@ -38,23 +41,25 @@ CommandResult run_command(const std::vector<std::string>& argv, double timeout_s
     std::vector<char*> args;
     for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);
-    const pid_t pid = fork();
-    if (pid < 0) {
-        for (int fd : {out[0], out[1], err[0], err[1]}) close(fd);
-        return r;
-    }
-    if (pid == 0) {
-        const int null = open("/dev/null", O_RDONLY);
-        if (null >= 0) dup2(null, STDIN_FILENO);
-        dup2(out[1], STDOUT_FILENO);
-        dup2(err[1], STDERR_FILENO);
-        for (int fd : {out[0], out[1], err[0], err[1]}) close(fd);
-        execvp(args[0], args.data());
-        std::fprintf(stderr, "cannot run %s: %s\n", args[0], std::strerror(errno));
-        _exit(127);
-    }
+    // posix_spawnp, not fork: the server has many threads, and a forked child of a
+    // threaded process may only call async-signal-safe functions before exec.
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+    posix_spawn_file_actions_adddup2(&actions, out[1], STDOUT_FILENO);
+    posix_spawn_file_actions_adddup2(&actions, err[1], STDERR_FILENO);
+    for (int fd : {out[0], out[1], err[0], err[1]}) posix_spawn_file_actions_addclose(&actions, fd);
+    pid_t pid = -1;
+    const int spawned = posix_spawnp(&pid, args[0], &actions, nullptr, args.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
     close(out[1]);
     close(err[1]);
+    if (spawned != 0) {
+        close(out[0]);
+        close(err[0]);
+        r.err = "cannot run " + argv[0] + ": " + std::strerror(spawned);
+        return r;
+    }
     const auto deadline = std::chrono::steady_clock::now() +
                           std::chrono::milliseconds(static_cast<long>(timeout_s * 1000));
     pollfd fds[2] = {{out[0], POLLIN, 0}, {err[0], POLLIN, 0}};

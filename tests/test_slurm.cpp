@@ -289,3 +289,23 @@ TEST_CASE("slurm executor: sbatch failing fails the job with Slurm's message, th
     CHECK(json_value(health, "answers") == "false");
     CHECK(json_value(health, "status") == "degraded");
 }
+
+TEST_CASE("run_command: exit status, both streams, a missing program, the timeout", "[slurm]") {
+    jobs::CommandResult r = jobs::run_command({"sh", "-c", "echo out; echo err >&2; exit 3"}, 10);
+    CHECK(r.status == 3);
+    CHECK(r.out == "out\n");
+    CHECK(r.err == "err\n");
+    r = jobs::run_command({"cat"}, 10);  // stdin is /dev/null: cat ends at once
+    CHECK(r.status == 0);
+    CHECK(r.out.empty());
+    r = jobs::run_command({"no-such-program-for-mps-tests"}, 10);
+    CHECK(r.status == -1);
+    CHECK(r.err.find("cannot run no-such-program-for-mps-tests") != std::string::npos);
+    const auto t0 = std::chrono::steady_clock::now();
+    r = jobs::run_command({"sleep", "5"}, 0.3);
+    const double took =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    CHECK(r.status == -1);
+    CHECK(r.err.find("timed out") != std::string::npos);
+    CHECK(took < 3);
+}
