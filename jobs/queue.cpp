@@ -61,6 +61,52 @@ std::string iso8601_ago(double seconds) {
     return buf;
 }
 
+// Hands a run's statistics rows, frames and progress to the store, for both executors:
+// rows in batches of 64, flushed before every progress update and frame. error() is the
+// first store failure ("" while none).
+class StoreSink {
+public:
+    StoreSink(Store& store, std::string id) : store_(store), id_(std::move(id)) {}
+    void attach(RunHooks& hooks) {
+        hooks.on_stats = [this](const StatsRow& row) {
+            pending_.push_back(row);
+            if (pending_.size() >= 64) flush();
+        };
+        hooks.on_progress = [this](const RunProgress& p) {
+            flush();
+            store_.update_progress(id_, p.fraction, p.sim_time, p.step, p.eta_s);
+        };
+        hooks.on_frame = [this](long k, double t) {
+            flush();
+            if (!store_.add_frame(id_, k, t) && error_.empty())
+                error_ = "cannot store frame: " + store_.last_error();
+        };
+    }
+    void flush() {
+        if (pending_.empty()) return;
+        if (store_.append_stats(id_, next_row_, pending_)) {
+            next_row_ += static_cast<long>(pending_.size());
+            pending_.clear();
+        } else if (error_.empty()) {
+            error_ = "cannot store statistics: " + store_.last_error();
+        }
+    }
+    // The run went back to its checkpoint: what was stored is read again from the start.
+    void rewind() {
+        pending_.clear();
+        next_row_ = 0;
+        store_.truncate_outputs(id_, 0, 0);
+    }
+    const std::string& error() const { return error_; }
+
+private:
+    Store& store_;
+    std::string id_;
+    std::vector<StatsRow> pending_;  // rows not yet in the store
+    long next_row_ = 0;
+    std::string error_;
+};
+
 }  // namespace
 
 JobQueue::JobQueue(Store& store, QueueConfig config) : store_(store), config_(std::move(config)) {
@@ -340,32 +386,9 @@ void JobQueue::run_job(const JobRecord& job, const std::shared_ptr<std::atomic<b
         }
     }
 
-    std::vector<StatsRow> pending;  // rows not yet in the store
-    long next_row = 0;
-    std::string store_error;
-    auto flush = [&] {
-        if (pending.empty()) return;
-        if (store_.append_stats(id, next_row, pending)) {
-            next_row += static_cast<long>(pending.size());
-            pending.clear();
-        } else if (store_error.empty()) {
-            store_error = "cannot store statistics: " + store_.last_error();
-        }
-    };
+    StoreSink sink(store_, id);
     RunHooks hooks;
-    hooks.on_stats = [&](const StatsRow& row) {
-        pending.push_back(row);
-        if (pending.size() >= 64) flush();
-    };
-    hooks.on_progress = [&](const RunProgress& p) {
-        flush();
-        store_.update_progress(id, p.fraction, p.sim_time, p.step, p.eta_s);
-    };
-    hooks.on_frame = [&](long k, double t) {
-        flush();
-        if (!store_.add_frame(id, k, t) && store_error.empty())
-            store_error = "cannot store frame: " + store_.last_error();
-    };
+    sink.attach(hooks);
     hooks.should_stop = [&] { return cancel->load() || stopping_.load(); };
     long long reported = 0;  // bytes of this run already counted in storage
     auto report_written = [&](long long bytes) {
@@ -410,7 +433,7 @@ void JobQueue::run_job(const JobRecord& job, const std::shared_ptr<std::atomic<b
     const bool resume = can_resume(dir, settings_to_json(settings));
     const RunOutcome outcome = resume ? resume_in_folder(dir, run_limits, hooks)
                                       : run_to_folder(settings, run_limits, dir, hooks);
-    flush();
+    sink.flush();
     if (storage) storage->add(folder_bytes(dir) - reported);  // what is really there now
     if (stopping_ && !cancel->load()) {  // shut down, not cancelled: run it again later
         store_.requeue(id);
@@ -428,9 +451,9 @@ void JobQueue::run_job(const JobRecord& job, const std::shared_ptr<std::atomic<b
                 return store_.finish_job(id, JobStatus::Failed, result, outcome.result.stopped);
             },
             cancel.get());
-    } else if (!store_error.empty()) {
+    } else if (!sink.error().empty()) {
         const std::string result = result_to_json(outcome.result, -1);
-        persist([&] { return store_.finish_job(id, JobStatus::Failed, result, store_error); },
+        persist([&] { return store_.finish_job(id, JobStatus::Failed, result, sink.error()); },
                 cancel.get());
     } else {
         const std::string result = result_to_json(outcome.result, -1);
@@ -480,43 +503,16 @@ void JobQueue::run_job_on_slurm(const JobRecord& job, const Settings& settings,
     const std::string dir = job_dir(id);
     store_.set_executor(id, "slurm", job.slurm_job_id);
     const long long bytes_before = folder_bytes(dir);  // counted already (a re-attach)
-    std::vector<StatsRow> pending;
-    long next_row = 0;
-    std::string store_error;
-    auto flush = [&] {
-        if (pending.empty()) return;
-        if (store_.append_stats(id, next_row, pending)) {
-            next_row += static_cast<long>(pending.size());
-            pending.clear();
-        } else if (store_error.empty()) {
-            store_error = "cannot store statistics: " + store_.last_error();
-        }
-    };
+    StoreSink sink(store_, id);
     SlurmHooks hooks;
-    hooks.run.on_stats = [&](const StatsRow& row) {
-        pending.push_back(row);
-        if (pending.size() >= 64) flush();
-    };
-    hooks.run.on_progress = [&](const RunProgress& p) {
-        flush();
-        store_.update_progress(id, p.fraction, p.sim_time, p.step, p.eta_s);
-    };
-    hooks.run.on_frame = [&](long k, double t) {
-        flush();
-        if (!store_.add_frame(id, k, t) && store_error.empty())
-            store_error = "cannot store frame: " + store_.last_error();
-    };
+    sink.attach(hooks.run);
     hooks.run.should_stop = [&] { return cancel->load(); };
     hooks.should_detach = [&] { return stopping_.load(); };
     hooks.on_submitted = [&](const std::string& sid) { store_.set_executor(id, "slurm", sid); };
-    hooks.on_rewind = [&] {
-        pending.clear();
-        next_row = 0;
-        store_.truncate_outputs(id, 0, 0);
-    };
+    hooks.on_rewind = [&] { sink.rewind(); };
     const SlurmOutcome out =
         run_on_slurm(config_.slurm, id, settings, dir, job.slurm_job_id, hooks, job.priority);
-    flush();
+    sink.flush();
     // What the run wrote counts against the data folder's quota once it is there (the
     // server's per-run budgets do not apply: Slurm's --time bounds the run).
     if (config_.storage) config_.storage->add(folder_bytes(dir) - bytes_before);
@@ -529,7 +525,7 @@ void JobQueue::run_job_on_slurm(const JobRecord& job, const Settings& settings,
             [&] {
                 return store_.finish_job(
                     id, JobStatus::Succeeded, out.result_json,
-                    store_error.empty() ? std::nullopt : std::optional(store_error));
+                    sink.error().empty() ? std::nullopt : std::optional(sink.error()));
             },
             cancel.get());
     } else if (out.cancelled) {

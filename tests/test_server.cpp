@@ -27,6 +27,7 @@
 #include "jobs/runner.hpp"
 #include "jobs/stats_csv.hpp"
 #include "jobs/vtk.hpp"
+#include "tests/server_process.hpp"
 #include "tests/service_fixture.hpp"
 #include "tests/temp_dir.hpp"
 
@@ -447,53 +448,7 @@ TEST_CASE("server: a job stopped by a shutdown continues from its checkpoint, sa
     CHECK(json_number(again.get("/api/jobs/" + id + "/stats").body, "count") == rows);
 }
 
-namespace {
-
-// A real mps-server process on a free port; killed with SIGKILL or SIGTERM.
-struct ServerProcess {
-    pid_t pid = -1;
-    int port = -1;
-    ServerProcess(const fs::path& data) {
-        int out[2];
-        REQUIRE(pipe(out) == 0);
-        pid = fork();
-        REQUIRE(pid >= 0);
-        if (pid == 0) {
-            dup2(out[1], STDOUT_FILENO);
-            close(out[0]);
-            close(out[1]);
-            const std::string bin = std::string(MPS_BIN_DIR) + "/mps-server";
-            const std::string d = data.string();
-            execl(bin.c_str(), "mps-server", "--port", "0", "--data", d.c_str(), "--workers", "1",
-                  static_cast<char*>(nullptr));
-            _exit(127);
-        }
-        close(out[1]);
-        // "mps-server listening on http://127.0.0.1:PORT"
-        FILE* f = fdopen(out[0], "r");
-        char line[256] = {0};
-        if (f && std::fgets(line, sizeof line, f)) {
-            const char* colon = std::strrchr(line, ':');
-            if (colon) port = std::atoi(colon + 1);
-        }
-        if (f) std::fclose(f);
-    }
-    int stop(int sig) {
-        int status = 0;
-        if (pid > 0) {
-            kill(pid, sig);
-            waitpid(pid, &status, 0);
-            pid = -1;
-        }
-        return status;
-    }
-    ~ServerProcess() { stop(SIGKILL); }
-    HttpResponse get(const std::string& path) {
-        return server::HttpClient("127.0.0.1", port).request("GET", path);
-    }
-};
-
-}  // namespace
+using mps::test::ServerProcess;
 
 TEST_CASE("server: a real mps-server killed with SIGKILL mid-job loses nothing committed",
           "[server][recovery][process]") {

@@ -25,6 +25,7 @@
 #include "jobs/slurm.hpp"
 #include "server/http_client.hpp"
 #include "tests/json_probe.hpp"
+#include "tests/server_process.hpp"
 #include "tests/temp_dir.hpp"
 
 namespace fs = std::filesystem;
@@ -34,64 +35,12 @@ using mps::test::json_value;
 
 namespace {
 
-// A real mps-server with the slurm executor on a free port.
-struct SlurmServer {
-    pid_t pid = -1;
-    int port = -1;
-    explicit SlurmServer(const fs::path& data, const char* slurm_conf = nullptr) {
-        int out[2];
-        REQUIRE(pipe(out) == 0);
-        pid = fork();
-        REQUIRE(pid >= 0);
-        if (pid == 0) {
-            dup2(out[1], STDOUT_FILENO);
-            close(out[0]);
-            close(out[1]);
-            if (slurm_conf) setenv("SLURM_CONF", slurm_conf, 1);
-            const std::string bin = std::string(MPS_BIN_DIR) + "/mps-server";
-            const std::string d = data.string();
-            execl(bin.c_str(), "mps-server", "--port", "0", "--data", d.c_str(), "--executor",
-                  "slurm", static_cast<char*>(nullptr));
-            _exit(127);
-        }
-        close(out[1]);
-        FILE* f = fdopen(out[0], "r");
-        char line[256] = {0};
-        if (f && std::fgets(line, sizeof line, f)) {
-            const char* colon = std::strrchr(line, ':');
-            if (colon) port = std::atoi(colon + 1);
-        }
-        if (f) std::fclose(f);
-    }
-    int stop(int sig) {
-        int status = 0;
-        if (pid > 0) {
-            kill(pid, sig);
-            waitpid(pid, &status, 0);
-            pid = -1;
-        }
-        return status;
-    }
-    ~SlurmServer() { stop(SIGTERM); }
-    std::string get(const std::string& path) {
-        return server::HttpClient("127.0.0.1", port).request("GET", path).body;
-    }
-    server::HttpResponse post(const std::string& path, const std::string& body) {
-        return server::HttpClient("127.0.0.1", port)
-            .request("POST", path, body, "application/json");
-    }
-    std::string wait(const std::string& id, const std::string& wanted, double seconds = 240) {
-        std::string job;
-        const auto end = std::chrono::steady_clock::now() +
-                         std::chrono::milliseconds(static_cast<long>(seconds * 1000));
-        while (std::chrono::steady_clock::now() < end) {
-            job = get("/api/jobs/" + id);
-            if (wanted.find(json_value(job, "status")) != std::string::npos &&
-                !json_value(job, "status").empty())
-                return job;
-            std::this_thread::sleep_for(std::chrono::milliseconds(100));
-        }
-        return job;
+// A real mps-server with the slurm executor (stopped with SIGTERM: it leaves its Slurm
+// jobs running).
+struct SlurmServer : test::ServerProcess {
+    explicit SlurmServer(const fs::path& data, const char* slurm_conf = nullptr)
+        : ServerProcess(data, {"--executor", "slurm"}, slurm_conf) {
+        stop_signal = SIGTERM;
     }
 };
 
@@ -140,18 +89,18 @@ TEST_CASE("slurm executor: jobs and a study run as Slurm jobs, cancel is scancel
     const std::string sid = json_value(r.body, "id");
     std::string study;
     for (int i = 0; i < 2400; ++i) {
-        study = s.get("/api/studies/" + sid);
+        study = s.body("/api/studies/" + sid);
         if (json_value(study, "succeeded") == "6") break;
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
     INFO(study);
     CHECK(json_value(study, "succeeded") == "6");
-    const std::string health = s.get("/api/health");
+    const std::string health = s.body("/api/health");
     CHECK(json_value(health, "executor") == "slurm");
     CHECK(json_value(health, "answers") == "true");
-    const std::string list = s.get("/api/jobs?limit=10&executor=slurm");
-    CHECK(json_value(s.get("/api/jobs?executor=local"), "jobs") == "[]");
-    CHECK(s.get("/api/jobs?executor=pbs").find("must be local or slurm") != std::string::npos);
+    const std::string list = s.body("/api/jobs?limit=10&executor=slurm");
+    CHECK(json_value(s.body("/api/jobs?executor=local"), "jobs") == "[]");
+    CHECK(s.body("/api/jobs?executor=pbs").find("must be local or slurm") != std::string::npos);
     CHECK(json_value(list, "executor") == "slurm");
     const std::string first = json_value(list, "slurm_job_id");
     CHECK(!first.empty());
@@ -161,10 +110,10 @@ TEST_CASE("slurm executor: jobs and a study run as Slurm jobs, cancel is scancel
     r = s.post("/api/jobs", kMidJob);
     REQUIRE(r.status == 201);
     const std::string id = json_value(r.body, "id");
-    REQUIRE(json_value(s.wait(id, "running"), "status") == "running");
+    REQUIRE(json_value(s.wait_for_status(id, "running"), "status") == "running");
     std::string slurm_id;
     for (int i = 0; i < 100 && (slurm_id.empty() || slurm_id == "null"); ++i) {
-        slurm_id = json_value(s.get("/api/jobs/" + id), "slurm_job_id");
+        slurm_id = json_value(s.body("/api/jobs/" + id), "slurm_job_id");
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
     REQUIRE(slurm_id.find_first_not_of("0123456789") == std::string::npos);
@@ -173,7 +122,7 @@ TEST_CASE("slurm executor: jobs and a study run as Slurm jobs, cancel is scancel
     CHECK(jobs::run_command({"squeue", "-h", "-j", slurm_id}, 30).out.find(slurm_id) !=
           std::string::npos);
     REQUIRE(s.post("/api/jobs/" + id + "/cancel", "").status < 300);
-    CHECK(json_value(s.wait(id, "cancelled|failed|succeeded"), "status") == "cancelled");
+    CHECK(json_value(s.wait_for_status(id, "cancelled|failed|succeeded"), "status") == "cancelled");
     const jobs::CommandResult q = jobs::run_command({"squeue", "-h", "-j", slurm_id}, 30);
     CHECK(q.out.find(slurm_id) == std::string::npos);
 }
@@ -194,7 +143,7 @@ TEST_CASE("slurm executor: a requeued job and a killed server both resume, same 
         for (int i = 0; i < 1200 && !fs::exists(folder / "checkpoint.prev.bin"); ++i)
             std::this_thread::sleep_for(std::chrono::milliseconds(50));
         REQUIRE(fs::exists(folder / "checkpoint.prev.bin"));
-        slurm_id = json_value(s.get("/api/jobs/" + id), "slurm_job_id");
+        slurm_id = json_value(s.body("/api/jobs/" + id), "slurm_job_id");
         REQUIRE(!slurm_id.empty());
         REQUIRE(slurm_id.find_first_not_of("0123456789") == std::string::npos);
         // Slurm requeues the running job (as after a node failure); it would wait 2 min to
@@ -216,7 +165,7 @@ TEST_CASE("slurm executor: a requeued job and a killed server both resume, same 
     }
     SlurmServer again(dir.path);
     REQUIRE(again.port > 0);
-    const std::string job = again.wait(id, "succeeded|failed|cancelled");
+    const std::string job = again.wait_for_status(id, "succeeded|failed|cancelled");
     INFO(job);
     REQUIRE(json_value(job, "status") == "succeeded");
     CHECK(json_value(job, "slurm_job_id") == slurm_id);  // attached again, not resubmitted
@@ -224,7 +173,7 @@ TEST_CASE("slurm executor: a requeued job and a killed server both resume, same 
     const std::string expected = stats_in_one_go(folder);
     CHECK(slurp(folder / "stats.csv") == expected);
     const long rows = static_cast<long>(std::count(expected.begin(), expected.end(), '\n')) - 1;
-    CHECK(json_number(again.get("/api/jobs/" + id + "/stats"), "count") == rows);
+    CHECK(json_number(again.body("/api/jobs/" + id + "/stats"), "count") == rows);
 }
 
 TEST_CASE("slurm executor: a job that ended while the server was down is settled on restart",
@@ -240,7 +189,7 @@ TEST_CASE("slurm executor: a job that ended while the server was down is settled
         REQUIRE(r.status == 201);
         id = json_value(r.body, "id");
         for (int i = 0; i < 600 && (slurm_id.empty() || slurm_id == "null"); ++i) {
-            slurm_id = json_value(s.get("/api/jobs/" + id), "slurm_job_id");
+            slurm_id = json_value(s.body("/api/jobs/" + id), "slurm_job_id");
             std::this_thread::sleep_for(std::chrono::milliseconds(50));
         }
         REQUIRE(!slurm_id.empty());
@@ -257,13 +206,13 @@ TEST_CASE("slurm executor: a job that ended while the server was down is settled
     REQUIRE(fs::exists(dir.path / "jobs" / id / "result.json"));
     SlurmServer again(dir.path);
     REQUIRE(again.port > 0);
-    const std::string job = again.wait(id, "succeeded|failed|cancelled", 60);
+    const std::string job = again.wait_for_status(id, "succeeded|failed|cancelled", 60);
     INFO(job);
     CHECK(json_value(job, "status") == "succeeded");
     CHECK(json_value(job, "slurm_job_id") == slurm_id);
     const std::string stats = slurp(dir.path / "jobs" / id / "stats.csv");
     const long rows = static_cast<long>(std::count(stats.begin(), stats.end(), '\n')) - 1;
-    CHECK(json_number(again.get("/api/jobs/" + id + "/stats"), "count") == rows);
+    CHECK(json_number(again.body("/api/jobs/" + id + "/stats"), "count") == rows);
 }
 
 TEST_CASE("slurm executor: sbatch failing fails the job with Slurm's message, the server stays",
@@ -279,11 +228,11 @@ TEST_CASE("slurm executor: sbatch failing fails the job with Slurm's message, th
     server::HttpResponse r =
         s.post("/api/jobs", R"({"preset": "dam-break", "params": {"time": {"end": 0.05}}})");
     REQUIRE(r.status == 201);
-    const std::string job = s.wait(json_value(r.body, "id"), "failed|succeeded", 120);
+    const std::string job = s.wait_for_status(json_value(r.body, "id"), "failed|succeeded", 120);
     INFO(job);
     CHECK(json_value(job, "status") == "failed");
     CHECK(json_value(job, "error").rfind("sbatch failed: ", 0) == 0);
-    const std::string health = s.get("/api/health");
+    const std::string health = s.body("/api/health");
     INFO(health);
     CHECK(json_value(health, "executor") == "slurm");
     CHECK(json_value(health, "answers") == "false");

@@ -22,9 +22,6 @@ public:
     int end(int i) const { return offset_[i + 1]; }
     const std::vector<int>& index() const { return index_; }
     long pair_count() const { return static_cast<long>(index_.size()); }
-    // The included particles of the last build by cell (cells row-major with x fastest,
-    // ascending index within a cell): an order in which neighbours sit close in memory.
-    const std::vector<int>& cell_order() const { return sorted_; }
 
 private:
     std::vector<int> offset_, index_;
