@@ -25,6 +25,9 @@ enum class PressureSource { Density, Mixed };
 // The pressure gradient of the correction: Koshizuka & Oka's, or with the corrective
 // matrix that makes it exact for a linear field (docs/method.md section 7).
 enum class GradientModel { Standard, Corrected };
+// The Dirichlet value of a free-surface water particle: 0 at its centre, or the pressure
+// extrapolated to the surface l0 / 2 beyond it (docs/method.md section 8).
+enum class SurfacePressure { Zero, Extrapolated };
 // A repair of too-close pairs after the pressure correction (docs/method.md section 7).
 enum class AntiClustering { None, Collision, DynamicStabilization };
 // Which fluid particles are shifted towards a uniform spacing each step.
@@ -75,6 +78,7 @@ struct MpsSettings {
     PressureSource pressure_source = PressureSource::Density;  // mps.pressure_source
     double density_weight = 0.01;  // mps.density_weight: gamma, the mixed source's density term
     GradientModel gradient = GradientModel::Standard;                       // mps.gradient
+    SurfacePressure surface_pressure = SurfacePressure::Zero;               // mps.surface_pressure
     AntiClustering anti_clustering = AntiClustering::DynamicStabilization;  // mps.anti_clustering
     double stabilization_distance = 0.8;  // mps.stabilization_distance: (l0) for the repair
     Shifting shifting = Shifting::Air;    // mps.shifting

@@ -8,7 +8,9 @@
 //   2. collisions closer than collision_distance * l0 (restitution e)
 //   3. number density n* at r*; free surface where n* < beta n0 and the neighbours sit
 //      to one side (Dirichlet p = 0); two phases: density smoothed across the interface;
-//      surface tension: the Young-Laplace jump sigma k (surface/young_laplace.hpp)
+//      surface tension: the Young-Laplace jump sigma k (surface/young_laplace.hpp);
+//      mps.surface_pressure = "extrapolated": the Dirichlet value of surface water is
+//      the pressure extrapolated to the surface l0/2 beyond its centre
 //   4. pressure Poisson equation, density-weighted (Khayyer & Gotoh 2013 form):
 //        sum_j a w_ij 2/(rho_i+rho_j) (p_i - p_j) + (kappa/dt^2) p_i
 //            = relax/dt^2 (n*_i - n0)/n0,          a = 2d / (lambda n0)
@@ -341,6 +343,7 @@ bool Simulation::Impl::step() {
         StageTimer timer(prof.number_density);
         number_density();
         surface_tension();
+        extrapolate_surface_pressure();
     }
     {
         StageTimer timer(prof.assemble);

@@ -89,6 +89,12 @@ struct Simulation::Impl {
     int max_substeps = 1;                  // the most viscous sub-steps a step took
     std::vector<double> depth_top;         // per l0-wide column: water surface z
     std::vector<double> jump;  // Young-Laplace jump sigma k near the surface (Pa), else 0
+    // mps.surface_pressure = "extrapolated": a surface water particle's Dirichlet value
+    // (Pa), else 0 (extrapolate_surface_pressure()).
+    std::vector<double> surface_p;
+    bool extrapolated_surface() const {
+        return s.mps.surface_pressure == SurfacePressure::Extrapolated;
+    }
     std::vector<std::uint8_t> outer_layer;  // the outermost surface layer (surface tension)
     std::vector<double> rho_s;              // density smoothed across the interface
     bool two_phase = false;
@@ -148,8 +154,12 @@ struct Simulation::Impl {
         if (a == c || !is_fluid(a) || !is_fluid(c)) return 0.0;
         return a == Kind::Water ? jump[i] : -jump[j];  // the water particle's jump
     }
-    // A Dirichlet particle's pressure: the jump for water (against the void), else 0.
-    double dirichlet_value(int i) const { return P.kind[i] == Kind::Water ? jump[i] : 0.0; }
+    // A Dirichlet particle's pressure: for water (against the void) the jump plus the
+    // extrapolated surface pressure, else 0.
+    double dirichlet_value(int i) const {
+        return P.kind[i] == Kind::Water ? jump[i] + surface_p[i] : 0.0;
+    }
+    void extrapolate_surface_pressure();
     bool init(std::vector<FieldError>* errors);
     double choose_time_step();
     void refresh_neighbours();

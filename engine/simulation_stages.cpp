@@ -290,6 +290,51 @@ void Simulation::Impl::number_density() {
     }
 }
 
+// Step 3a: mps.surface_pressure = "extrapolated" (docs/method.md section 8). A particle
+// stands for the square l0 wide about its centre, so the free surface lies l0 / 2 beyond
+// the centres of the surface layer, not on them; p = 0 there, extrapolated linearly back
+// to the centre, gives the Dirichlet value (the ghost-fluid idea of placing the boundary
+// value where the boundary is: Gibou, Fedkiw, Cheng & Kang 2002)
+//   p_i = (l0 / 2) max(0, n_i . grad p_i),   n_i = sum_j r_ij / r_ij w_ij / |...|,
+// n_i the unit vector towards i's neighbours (into the water), grad p_i the corrected
+// gradient (corrective_matrix(); the standard one is half the slope on a one-sided
+// support) of the last step's pressures about p_i. Where M_i is unusable (a lone or
+// collinear spray particle) p_i stays 0. Lagging by a step is stable: a value too high
+// lowers the slope it is computed from.
+void Simulation::Impl::extrapolate_surface_pressure() {
+    const long n = static_cast<long>(P.size());
+    if (surface_p.size() != static_cast<size_t>(n)) surface_p.assign(n, 0.0);
+    if (!extrapolated_surface()) return;
+    const double coef = d / lat.n0_gradient;
+    const double half = 0.5 * l0;
+    const Stencil grad = stencil(re_g);
+    auto solid_or_fluid = [&](int j) { return P.kind[j] != Kind::Dummy && active[j] != 0; };
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        surface_p[i] = 0;
+        if (P.kind[i] != Kind::Water || !active[i] || !dirichlet[i]) continue;
+        std::array<double, 2> g = gradient_sums(
+            grad, i, P.p[i], [&](int j) { return P.p[j]; }, [](int, double f) { return f; },
+            solid_or_fluid);
+        if (!apply_corrective(corrective_matrix(grad, i, solid_or_fluid), coef, kMinCorrectiveDet,
+                              g))
+            continue;
+        double nx = 0, nz = 0;
+        for_each_neighbour(
+            grad, i,
+            [&](int, double dx, double dz, double r2) {
+                if (r2 <= 0) return;
+                const double r = std::sqrt(r2);
+                const double f = grad.kernel.weight(r, grad.re) / r;
+                nx += dx * f;
+                nz += dz * f;
+            },
+            solid_or_fluid);
+        const double norm = std::hypot(nx, nz);
+        if (norm > 0) surface_p[i] = half * std::max(0.0, (nx * g[0] + nz * g[1]) / norm);
+    }
+}
+
 // Step 3b: surface tension, the third term of the study's correction step, as the
 // Young-Laplace jump sigma k of surface/young_laplace.hpp. The pressure equation and the
 // correction step's gradient apply it:
@@ -355,6 +400,7 @@ void Simulation::Impl::assemble(double dt) {
     const double div_coef = d / lat.n0_gradient;
     const double re_g2 = re_g * re_g;
     const bool tension_on = tension();
+    const bool extrapolated = extrapolated_surface();
     // Pass 2: coefficients. Neighbour lists are sorted by index and unknown ids grow with
     // the index, so each row comes out sorted; the diagonal is slotted in its place.
 #pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
@@ -382,7 +428,7 @@ void Simulation::Impl::assemble(double dt) {
                 A.col[slot] = unknown[j];
                 A.val[slot] = -aij;
                 ++slot;
-            } else if (tension_on) {
+            } else if (tension_on || extrapolated) {
                 known += aij * dirichlet_value(j);
             }
             if (tension_on) known += aij * jump_shift(i, j);
@@ -420,13 +466,17 @@ void Simulation::Impl::solve_pressure() {
 // M_i = sum_j w_ij r_ij (x) r_ij / r_ij^2 instead of d / n0 (Randles & Libersky 1996;
 // in MPS Khayyer & Gotoh 2011, J. Comput. Phys. 230:3093): exact for a linear pressure
 // field on any particle arrangement. Where M_i is near singular (det(M_i) (d/n0)^2 below
-// kMinCorrectiveDet, a lattice's is 1) and on Dirichlet rows the standard factor stays.
+// kMinCorrectiveDet, a lattice's is 1) and on Dirichlet rows the standard factor stays,
+// but for surface water with mps.surface_pressure = "extrapolated": its value is the
+// surface's, extrapolated l0 / 2 in, and only the corrected gradient of it carries the
+// surface particle's weight (the standard one, a one-sided sum, gives half the slope).
 void Simulation::Impl::correct(double dt) {
     const long n = static_cast<long>(P.size());
     const double coef = d / lat.n0_gradient;
     const Stencil grad = stencil(re_g);
     auto solid_or_fluid = [&](int j) { return P.kind[j] != Kind::Dummy && active[j] != 0; };
     const bool tension_on = tension();
+    const bool extrapolated = extrapolated_surface();
     const bool corrected = s.mps.gradient == GradientModel::Corrected;
 #pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
@@ -444,7 +494,7 @@ void Simulation::Impl::correct(double dt) {
         std::array<double, 2> g = gradient_sums(
             grad, i, pmin, seen, [&](int j, double f) { return over_rho_gradient(i, j, f); },
             solid_or_fluid);
-        if (corrected && !dirichlet[i])
+        if (corrected && (!dirichlet[i] || (extrapolated && P.kind[i] == Kind::Water)))
             apply_corrective(corrective_matrix(grad, i, solid_or_fluid), coef, kMinCorrectiveDet,
                              g);
         else

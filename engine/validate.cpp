@@ -75,6 +75,11 @@ std::vector<FieldError> Simulation::validate(const Settings& s, const Limits& li
     in_range("mps.density_weight", s.mps.density_weight, 0.0, 1.0);
     in_range("mps.stabilization_distance", s.mps.stabilization_distance, 0.0, 0.99, true);
     in_range("mps.shifting_coefficient", s.mps.shifting_coefficient, 0.0, 10.0);
+    if (s.mps.surface_pressure == SurfacePressure::Extrapolated &&
+        s.mps.gradient != GradientModel::Corrected)
+        bad("mps.surface_pressure",
+            "\"extrapolated\" needs mps.gradient = \"corrected\" (the surface particles' "
+            "weight is carried only by the corrected gradient of the extrapolated value)");
 
     positive("fluid.water_density", s.fluid.water_density);
     positive("fluid.air_density", s.fluid.air_density);

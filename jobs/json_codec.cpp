@@ -184,6 +184,10 @@ constexpr std::array<Name<GradientModel>, 2> kGradientModels{{
     {GradientModel::Standard, "standard"},
     {GradientModel::Corrected, "corrected"},
 }};
+constexpr std::array<Name<SurfacePressure>, 2> kSurfacePressures{{
+    {SurfacePressure::Zero, "zero"},
+    {SurfacePressure::Extrapolated, "extrapolated"},
+}};
 constexpr std::array<Name<AntiClustering>, 3> kAntiClustering{{
     {AntiClustering::None, "none"},
     {AntiClustering::Collision, "collision"},
@@ -216,6 +220,7 @@ static_assert(complete(kSolverKinds, SolverKind::JacobiSweeps));
 static_assert(complete(kInterfaceModels, InterfaceModel::Harmonic));
 static_assert(complete(kPressureSources, PressureSource::Mixed));
 static_assert(complete(kGradientModels, GradientModel::Corrected));
+static_assert(complete(kSurfacePressures, SurfacePressure::Extrapolated));
 static_assert(complete(kAntiClustering, AntiClustering::DynamicStabilization));
 static_assert(complete(kShifting, Shifting::All));
 static_assert(complete(kViscousSchemes, ViscousScheme::Implicit));
@@ -512,6 +517,7 @@ const std::vector<Field>& fields() {
         enumeration("mps.pressure_source", kPressureSources, MEMBER(mps.pressure_source)),
         number("mps.density_weight", MEMBER(mps.density_weight)),
         enumeration("mps.gradient", kGradientModels, MEMBER(mps.gradient)),
+        enumeration("mps.surface_pressure", kSurfacePressures, MEMBER(mps.surface_pressure)),
         enumeration("mps.anti_clustering", kAntiClustering, MEMBER(mps.anti_clustering)),
         number("mps.stabilization_distance", MEMBER(mps.stabilization_distance)),
         enumeration("mps.shifting", kShifting, MEMBER(mps.shifting)),

@@ -96,14 +96,16 @@ std::vector<Preset> make_presets() {
     still.time.end = 1.0;
     still.output.gauges = {0.1};
     // The dam-break preset's mixed source, and the corrected gradient: still water's kinetic
-    // energy at 1 s 0.001 J/m instead of 0.023 with the standard gradient, its pressure the
-    // same to 0.1 % whatever the thread count (docs/validation.md, "Hydrostatic pressure").
+    // energy at 1 s 0.001-0.002 J/m instead of 0.023 with the standard gradient; with the
+    // surface pressure extrapolated to the surface the pressure within 2 % of rho g (H - z)
+    // at 5 mm (docs/validation.md, "Hydrostatic pressure").
     still.mps.pressure_source = PressureSource::Mixed;
     still.mps.gradient = GradientModel::Corrected;
+    still.mps.surface_pressure = SurfacePressure::Extrapolated;
     list.push_back({"hydrostatic",
                     "Still water 0.1 m deep filling a 0.2 m tank: pressure should settle to "
                     "rho g (h - z) and the surface stay flat; l0 = 5 mm, mixed pressure "
-                    "source, corrected gradient, 1 s.",
+                    "source, corrected gradient, surface pressure extrapolated, 1 s.",
                     still});
 
     Settings drop;

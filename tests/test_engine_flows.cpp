@@ -21,21 +21,33 @@ using namespace mps::test;
 
 TEST_CASE("still water: pressure settles to rho g (H - z) and the water stays put",
           "[hydrostatic]") {
+    // Each scheme with its bound on the mean |relative error| of the deep bins (measured
+    // values below): the engine's default, the mixed source, the mixed source with the
+    // corrected gradient, and the preset's (that and the extrapolated surface pressure).
     struct Scheme {
+        const char* name;
         PressureSource source;
         GradientModel gradient;
+        SurfacePressure surface;
+        double mean_rel_bound;
     };
-    // The engine's default scheme, the mixed source, and the preset's (mixed, corrected).
-    for (const Scheme scheme : {Scheme{PressureSource::Density, GradientModel::Standard},
-                                Scheme{PressureSource::Mixed, GradientModel::Standard},
-                                Scheme{PressureSource::Mixed, GradientModel::Corrected}}) {
-        const bool mixed = scheme.source == PressureSource::Mixed;
+    const Scheme schemes[] = {
+        {"density, standard", PressureSource::Density, GradientModel::Standard,
+         SurfacePressure::Zero, 0.05},
+        {"mixed, standard", PressureSource::Mixed, GradientModel::Standard, SurfacePressure::Zero,
+         0.02},
+        {"mixed, corrected", PressureSource::Mixed, GradientModel::Corrected, SurfacePressure::Zero,
+         0.03},
+        {"mixed, corrected, extrapolated (the preset)", PressureSource::Mixed,
+         GradientModel::Corrected, SurfacePressure::Extrapolated, 0.02},
+    };
+    for (const Scheme& scheme : schemes) {
         const bool corrected = scheme.gradient == GradientModel::Corrected;
-        INFO("mps.pressure_source " << (mixed ? "mixed" : "density") << ", mps.gradient "
-                                    << (corrected ? "corrected" : "standard"));
+        INFO("scheme (mps.pressure_source, mps.gradient, mps.surface_pressure): " << scheme.name);
         Settings s;  // the hydrostatic preset's values but for the scheme
         s.mps.pressure_source = scheme.source;
         s.mps.gradient = scheme.gradient;
+        s.mps.surface_pressure = scheme.surface;
         s.scenario = Scenario::Hydrostatic;
         s.particle_spacing = 0.005;
         s.geometry.column_height = 0.1;
@@ -69,6 +81,8 @@ TEST_CASE("still water: pressure settles to rho g (H - z) and the water stays pu
                gauge_hi = -INFINITY;
         std::vector<double> probe_sum(s.output.pressure_probes.size(), 0.0);
         double probe_air_max = 0;
+        double surface_p_sum = 0;  // the surface water's pressure, away from the side walls
+        long surface_count = 0;
         long max_escaped = 0, late_steps = 0;
         while (sim->step()) {
             const StatsRow r = sim->measure();
@@ -86,6 +100,10 @@ TEST_CASE("still water: pressure settles to rho g (H - z) and the water stays pu
             for (size_t i = 0; i < P.size(); ++i) {
                 if (P.kind[i] != Kind::Water) continue;
                 if (P.x[i] < 3 * l0 || P.x[i] > L - 3 * l0) continue;
+                if ((P.flags[i] & kFreeSurface) && P.z[i] > H - 2 * l0) {
+                    surface_p_sum += P.p[i];
+                    ++surface_count;
+                }
                 const int bin = static_cast<int>(std::floor(P.z[i] / l0));
                 if (bin < 0 || bin >= nb) continue;
                 bin_sum[bin] += P.p[i];
@@ -130,15 +148,27 @@ TEST_CASE("still water: pressure settles to rho g (H - z) and the water stays pu
                      << p_bottom << " vs " << exact_bottom << "; after t = " << t_settle
                      << ": max speed " << max_speed << " m/s, max KE " << max_ke << " J/m, gauge "
                      << gauge_lo << " .. " << gauge_hi << " m; max (E - E0)/E0 "
-                     << max_energy / e0 - 1);
+                     << max_energy / e0 - 1 << "; surface water's mean p "
+                     << surface_p_sum / std::max(1L, surface_count)
+                     << " Pa (rho g l0/2 = " << rho * g * l0 / 2 << ")");
         // measured (l0 = 5 mm, 1 s): mean |rel| 0.035 (MPS pressures sit a few % low: the top
         // layer is held at p = 0, so the effective surface is below H), worst bin 0.105 (3.5 l0
         // deep), bottom bin -1.45 %, slope -9853 (within 0.5 % of -rho g).
         // With the mixed source measured: mean |rel| 0.013; with the corrected gradient too
-        // (the preset's; docs/validation.md) 0.025: the water at rest, the top layer sits
-        // 0.3 l0 lower and the column's pressure about 12 Pa below rho g (H - z).
-        CHECK(mean_rel < (corrected ? 0.03 : mixed ? 0.02 : 0.05));
+        // (docs/validation.md) 0.025: the water at rest, the top layer sits 0.3 l0 lower and
+        // the column's pressure about 12 Pa below rho g (H - z); with the surface pressure
+        // extrapolated l0/2 out as well (the preset's) 0.018, the offset about 7 Pa.
+        CHECK(mean_rel < scheme.mean_rel_bound);
         CHECK(worst_rel < 0.15);
+        // The surface layer's Dirichlet value: 0 at the particle centres, or extrapolated to
+        // the surface l0/2 above them, rho g l0 / 2 = 24.5 Pa for water at rest (measured:
+        // 15.4 Pa, the surface layer 0.1 l0 low).
+        REQUIRE(surface_count > 0);
+        const double surface_p = surface_p_sum / surface_count;
+        if (scheme.surface == SurfacePressure::Extrapolated)
+            CHECK(surface_p == Approx(rho * g * l0 / 2).epsilon(0.5));
+        else
+            CHECK(surface_p == 0);
         CHECK(std::abs(p_bottom - exact_bottom) / exact_bottom < 0.03);
         CHECK(std::abs(slope / (-rho * g) - 1.0) < 0.05);
         // The water stays (nearly) at rest and flat. measured: max speed 0.23 m/s (a few
@@ -150,7 +180,8 @@ TEST_CASE("still water: pressure settles to rho g (H - z) and the water stays pu
         CHECK(max_ke < 0.01 * first.potential_energy);
         // The corrected gradient takes the jitter out: measured max KE 0.0020 J/m against
         // 0.026 (mixed) and 0.030 (density) with the standard gradient, max speed 0.062 m/s
-        // against 0.19 and 0.20 (issue 11's target: 10 times below 0.03 J/m).
+        // against 0.19 and 0.20 (issue 11's target: 10 times below 0.03 J/m); with the
+        // extrapolated surface pressure 0.0028 J/m and 0.088 m/s (the surface layer moves).
         if (corrected) {
             CHECK(max_ke < 0.003);
             CHECK(max_speed < 0.1);

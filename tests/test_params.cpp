@@ -55,7 +55,7 @@ bool same_settings(const Settings& a, const Settings& b) {
            ma.clamp_negative_pressure == mb.clamp_negative_pressure &&
            ma.interface == mb.interface && ma.pressure_source == mb.pressure_source &&
            ma.density_weight == mb.density_weight && ma.gradient == mb.gradient &&
-           ma.anti_clustering == mb.anti_clustering &&
+           ma.surface_pressure == mb.surface_pressure && ma.anti_clustering == mb.anti_clustering &&
            ma.stabilization_distance == mb.stabilization_distance && ma.shifting == mb.shifting &&
            ma.shifting_coefficient == mb.shifting_coefficient && sa.kind == sb.kind &&
            sa.tolerance == sb.tolerance && sa.max_iterations == sb.max_iterations &&
@@ -173,6 +173,7 @@ TEST_CASE("presets hold the values they promise", "[params]") {
     CHECK(still.output.gauges == std::vector<double>{0.1});
     CHECK(still.mps.pressure_source == PressureSource::Mixed);
     CHECK(still.mps.gradient == GradientModel::Corrected);
+    CHECK(still.mps.surface_pressure == SurfacePressure::Extrapolated);
 }
 
 TEST_CASE("params override the preset they are applied over", "[params]") {
@@ -371,6 +372,21 @@ TEST_CASE("bad enumeration values list the allowed ones", "[params]") {
     CHECK(r.settings.mps.kernel == "KF1");
 }
 
+TEST_CASE("the extrapolated surface pressure needs the corrected gradient", "[params]") {
+    const ParseResult bad = parse_job(
+        R"({"mps": {"surface_pressure": "extrapolated", "gradient": "standard"}})", kLimits);
+    REQUIRE(bad.errors.size() == 1);
+    REQUIRE(error_on(bad, "mps.surface_pressure"));
+    CHECK(contains(error_on(bad, "mps.surface_pressure")->message, "mps.gradient"));
+    const ParseResult good = parse_job(
+        R"({"mps": {"surface_pressure": "extrapolated", "gradient": "corrected"}})", kLimits);
+    CHECK(good.errors.empty());
+    const ParseResult typo = parse_job(R"({"mps": {"surface_pressure": "ghost"}})", kLimits);
+    REQUIRE(error_on(typo, "mps.surface_pressure"));
+    CHECK(
+        contains(error_on(typo, "mps.surface_pressure")->message, "\"zero\" or \"extrapolated\""));
+}
+
 TEST_CASE("every enumeration value reads and writes back", "[params]") {
     const std::vector<std::pair<std::string, std::vector<std::string>>> enums = {
         {"scenario", {"dam-break", "hydrostatic"}},
@@ -381,6 +397,7 @@ TEST_CASE("every enumeration value reads and writes back", "[params]") {
         {"mps.interface", {"smoothed", "harmonic"}},
         {"mps.pressure_source", {"density", "mixed"}},
         {"mps.gradient", {"standard", "corrected"}},
+        {"mps.surface_pressure", {"zero", "extrapolated"}},
         {"mps.anti_clustering", {"none", "collision", "dynamic-stabilization"}},
         {"mps.shifting", {"none", "air", "all"}},
         {"time.viscous_scheme", {"auto", "explicit", "implicit"}},
@@ -388,8 +405,10 @@ TEST_CASE("every enumeration value reads and writes back", "[params]") {
     for (const auto& [key, values] : enums) {
         for (const std::string& value : values) {
             INFO(key << " = " << value);
+            // (the extrapolated surface pressure needs the corrected gradient)
             const ParseResult r =
-                resolve_cli(CliSource::Preset, "dam-break", {key + "=" + value}, kLimits);
+                resolve_cli(CliSource::Preset, "dam-break",
+                            {"mps.gradient=corrected", key + "=" + value}, kLimits);
             CHECK(error_on(r, key) == nullptr);
             const std::string leaf = key.substr(key.rfind('.') + 1);
             CHECK(contains(settings_to_json(r.settings, -1), "\"" + leaf + "\":\"" + value + "\""));
@@ -496,6 +515,7 @@ TEST_CASE("settings_to_json round-trips exactly", "[params]") {
     s.mps.pressure_source = PressureSource::Mixed;
     s.mps.density_weight = 1.0 / 7.0;
     s.mps.gradient = GradientModel::Corrected;
+    s.mps.surface_pressure = SurfacePressure::Extrapolated;
     s.mps.anti_clustering = AntiClustering::Collision;
     s.mps.stabilization_distance = 0.7;
     s.mps.shifting = Shifting::All;
@@ -534,7 +554,7 @@ TEST_CASE("settings_to_json writes every key, nested, dt null when absent", "[pa
     CHECK(contains(text, "\"kernel\":\"KF1\""));
     CHECK(contains(text, "\"gauges\":[0.08,0.2,0.32,0.44]"));
     CHECK(text.rfind("{\"scenario\":\"dam-break\",\"particle_spacing\":0.0073,", 0) == 0);
-    CHECK(param_keys().size() == 56);
+    CHECK(param_keys().size() == 57);
 }
 
 TEST_CASE("mps-run --set overrides", "[params][cli]") {
