@@ -100,19 +100,21 @@ inline std::array<double, 2> gradient_sums(const Stencil& s, int i, double ref, 
 // (Randles & Libersky 1996; in MPS Khayyer & Gotoh 2011): M_i^-1 times gradient_sums()
 // about ref = phi_i is exact for a linear field phi on any arrangement of the neighbours.
 // On a full lattice M_i = (n0 / d) I, so d / n0 is its inverse there.
+// One neighbour's term of M_i, for a caller that gathers M_i in a pass of its own.
+inline void add_corrective(const Stencil& s, double dx, double dz, double r2,
+                           std::array<double, 3>& m) {
+    if (r2 <= 0) return;
+    const double f = s.kernel.weight(std::sqrt(r2), s.re) / r2;
+    m[0] += f * dx * dx;
+    m[1] += f * dx * dz;
+    m[2] += f * dz * dz;
+}
+
 template <class Use = AllNeighbours>
 inline std::array<double, 3> corrective_matrix(const Stencil& s, int i, Use use = {}) {
     std::array<double, 3> m{0, 0, 0};
     for_each_neighbour(
-        s, i,
-        [&](int, double dx, double dz, double r2) {
-            if (r2 <= 0) return;
-            const double f = s.kernel.weight(std::sqrt(r2), s.re) / r2;
-            m[0] += f * dx * dx;
-            m[1] += f * dx * dz;
-            m[2] += f * dz * dz;
-        },
-        use);
+        s, i, [&](int, double dx, double dz, double r2) { add_corrective(s, dx, dz, r2, m); }, use);
     return m;
 }
 

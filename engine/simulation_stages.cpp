@@ -313,23 +313,23 @@ void Simulation::Impl::extrapolate_surface_pressure() {
     for (long i = 0; i < n; ++i) {
         surface_p[i] = 0;
         if (P.kind[i] != Kind::Water || !active[i] || !dirichlet[i]) continue;
-        std::array<double, 2> g = gradient_sums(
-            grad, i, P.p[i], [&](int j) { return P.p[j]; }, [](int, double f) { return f; },
-            solid_or_fluid);
-        if (!apply_corrective(corrective_matrix(grad, i, solid_or_fluid), coef, kMinCorrectiveDet,
-                              g))
-            continue;
+        std::array<double, 3> m{0, 0, 0};  // M_i and the sum towards the neighbours, one pass
         double nx = 0, nz = 0;
         for_each_neighbour(
             grad, i,
             [&](int, double dx, double dz, double r2) {
                 if (r2 <= 0) return;
+                add_corrective(grad, dx, dz, r2, m);
                 const double r = std::sqrt(r2);
                 const double f = grad.kernel.weight(r, grad.re) / r;
                 nx += dx * f;
                 nz += dz * f;
             },
             solid_or_fluid);
+        std::array<double, 2> g = gradient_sums(
+            grad, i, P.p[i], [&](int j) { return P.p[j]; }, [](int, double f) { return f; },
+            solid_or_fluid);
+        if (!apply_corrective(m, coef, kMinCorrectiveDet, g)) continue;
         const double norm = std::hypot(nx, nz);
         if (norm > 0) surface_p[i] = half * std::max(0.0, (nx * g[0] + nz * g[1]) / norm);
     }
@@ -486,17 +486,25 @@ void Simulation::Impl::correct(double dt) {
         // under tension, i's own jump sigma k_i (see surface_tension()). Under tension a
         // neighbour's pressure is seen across the water-air jump.
         auto seen = [&](int j) { return tension_on ? P.p[j] + jump_shift(i, j) : P.p[j]; };
+        // The corrective matrix M_i, where it is used, is gathered in the same pass.
+        const bool use_m =
+            corrected && (!dirichlet[i] || (extrapolated && P.kind[i] == Kind::Water));
+        const bool own_ref = tension_on && dirichlet[i] && outer_layer[i];
         double pmin = P.p[i];
-        if (!(tension_on && dirichlet[i] && outer_layer[i]))
+        std::array<double, 3> m{0, 0, 0};
+        if (!own_ref || use_m)
             for_each_neighbour(
-                grad, i, [&](int j, double, double, double) { pmin = std::min(pmin, seen(j)); },
+                grad, i,
+                [&](int j, double dx, double dz, double r2) {
+                    if (!own_ref) pmin = std::min(pmin, seen(j));
+                    if (use_m) add_corrective(grad, dx, dz, r2, m);
+                },
                 solid_or_fluid);
         std::array<double, 2> g = gradient_sums(
             grad, i, pmin, seen, [&](int j, double f) { return over_rho_gradient(i, j, f); },
             solid_or_fluid);
-        if (corrected && (!dirichlet[i] || (extrapolated && P.kind[i] == Kind::Water)))
-            apply_corrective(corrective_matrix(grad, i, solid_or_fluid), coef, kMinCorrectiveDet,
-                             g);
+        if (use_m)
+            apply_corrective(m, coef, kMinCorrectiveDet, g);
         else
             g = {coef * g[0], coef * g[1]};
         ax[i] = -g[0];
