@@ -7,8 +7,9 @@ docs/validation.md (Markdown). Standard library only.
 Cases: the dam break at L/10, L/20 and L/40 (l0 = 14.6, 7.3, 3.65 mm) to 1 s, compared
 with Martin & Moyce (1952); the hydrostatic tank (l0 = 5 mm and 2.5 mm) to 2 s, whose
 pressure, averaged over the frames after 1 s, is compared with rho g (H - z), with the
-preset's scheme (mixed source, corrected gradient), the standard gradient and the engine's
-default scheme.
+preset's scheme (mixed source, corrected gradient, the surface pressure extrapolated), the
+same with p = 0 at the surface particles, the standard gradient and the engine's default
+scheme.
 """
 import argparse, csv, glob, json, math, os, subprocess, sys
 
@@ -172,14 +173,19 @@ def main():
           " max bin error | kinetic energy at 1 s (J/m) | largest kinetic energy (J/m) |")
     print("|---|---|---|---|---|---|---|")
     profiles = []
-    # The preset as shipped (the mixed source, the corrected gradient), the standard
-    # gradient with it, then the engine's default scheme (density source, standard gradient).
-    for label, extra, tag in (("mixed, corrected gradient (the preset)", [], ""),
-                              ("mixed, standard gradient", ["mps.gradient=standard"],
+    # The preset as shipped (the mixed source, the corrected gradient, the surface pressure
+    # extrapolated), the same with p = 0 at the surface particles, the standard gradient,
+    # then the engine's default scheme (density source, standard gradient).
+    zero = ["mps.surface_pressure=zero"]
+    for label, extra, tag in (("mixed, corrected gradient, extrapolated surface pressure "
+                               "(the preset)", [], ""),
+                              ("mixed, corrected gradient, p = 0 at the surface", zero,
+                               "-zero"),
+                              ("mixed, standard gradient", zero + ["mps.gradient=standard"],
                                "-standard"),
                               ("density, standard gradient (the engine's default)",
-                               ["mps.pressure_source=density", "mps.gradient=standard"],
-                               "-density")):
+                               zero + ["mps.pressure_source=density",
+                                       "mps.gradient=standard"], "-density")):
         for l0 in (0.005, 0.0025):
             d = os.path.join(args.out, "hydrostatic-%g%s" % (l0, tag))
             run(d, "hydrostatic", ["particle_spacing=%g" % l0, "time.end=2.0",
