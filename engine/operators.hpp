@@ -96,10 +96,6 @@ inline std::array<double, 2> gradient_sums(const Stencil& s, int i, double ref, 
     return {gx, gz};
 }
 
-// {M_xx, M_xz, M_zz} of the corrective matrix M_i = sum_j w_ij r_ij (x) r_ij / r_ij^2
-// (Randles & Libersky 1996; in MPS Khayyer & Gotoh 2011): M_i^-1 times gradient_sums()
-// about ref = phi_i is exact for a linear field phi on any arrangement of the neighbours.
-// On a full lattice M_i = (n0 / d) I, so d / n0 is its inverse there.
 // One neighbour's term of M_i, for a caller that gathers M_i in a pass of its own.
 inline void add_corrective(const Stencil& s, double dx, double dz, double r2,
                            std::array<double, 3>& m) {
@@ -110,6 +106,10 @@ inline void add_corrective(const Stencil& s, double dx, double dz, double r2,
     m[2] += f * dz * dz;
 }
 
+// {M_xx, M_xz, M_zz} of the corrective matrix M_i = sum_j w_ij r_ij (x) r_ij / r_ij^2
+// (Randles & Libersky 1996; in MPS Khayyer & Gotoh 2011): M_i^-1 times gradient_sums()
+// about ref = phi_i is exact for a linear field phi on any arrangement of the neighbours.
+// On a full lattice M_i = (n0 / d) I, so d / n0 is its inverse there.
 template <class Use = AllNeighbours>
 inline std::array<double, 3> corrective_matrix(const Stencil& s, int i, Use use = {}) {
     std::array<double, 3> m{0, 0, 0};

@@ -32,8 +32,15 @@ std::string slurp(const std::string& path) {
 
 // A short dam break with frames and a checkpoint every 5 ms of wall time after the last
 // one's write (every step would cost a file sync each, some 60 ms on this machine's disk).
-Settings small_run(int threads) {
+// extrapolated: the hydrostatic preset's surface treatment (the corrected gradient, the
+// surface pressure extrapolated from the last step's pressures, which is state the
+// checkpoint must carry).
+Settings small_run(int threads, bool extrapolated = false) {
     Settings s;
+    if (extrapolated) {
+        s.mps.gradient = GradientModel::Corrected;
+        s.mps.surface_pressure = SurfacePressure::Extrapolated;
+    }
     s.particle_spacing = 0.0146;
     s.time.end = 0.25;
     s.output.frame_interval = 0.05;
@@ -62,9 +69,10 @@ std::vector<std::pair<std::string, std::string>> outputs(const std::string& dir)
 
 TEST_CASE("a run resumed from an earlier checkpoint ends bit for bit as the run uninterrupted",
           "[checkpoint]") {
-    for (int threads : {1, 2}) {
-        INFO("threads = " << threads);
-        const Settings s = small_run(threads);
+    for (const auto& [threads, extrapolated] :
+         {std::pair{1, false}, std::pair{2, false}, std::pair{1, true}}) {
+        INFO("threads = " << threads << ", extrapolated surface pressure " << extrapolated);
+        const Settings s = small_run(threads, extrapolated);
         test::ScratchDir whole("ckpt_whole_"), cut("ckpt_cut_");
         REQUIRE(run_to_folder(s, Limits{}, whole.path.string()).ok);
 
