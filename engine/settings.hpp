@@ -28,6 +28,9 @@ enum class GradientModel { Standard, Corrected };
 // The Dirichlet value of a free-surface water particle: 0 at its centre, or the pressure
 // extrapolated to the surface l0 / 2 beyond it (docs/method.md section 8).
 enum class SurfacePressure { Zero, Extrapolated };
+// The density a wall particle has in the smoothed two-phase interface: the water's, or
+// its fluid neighbours' mean (docs/method.md section 8).
+enum class WallDensity { Water, Fluid };
 // A repair of too-close pairs after the pressure correction (docs/method.md section 7).
 enum class AntiClustering { None, Collision, DynamicStabilization };
 // Which fluid particles are shifted towards a uniform spacing each step.
@@ -75,6 +78,7 @@ struct MpsSettings {
     double restitution = 0.2;             // mps.restitution: collision coefficient
     bool clamp_negative_pressure = true;  // mps.clamp_negative_pressure
     InterfaceModel interface = InterfaceModel::Smoothed;       // mps.interface
+    WallDensity wall_density = WallDensity::Water;             // mps.wall_density
     PressureSource pressure_source = PressureSource::Density;  // mps.pressure_source
     double density_weight = 0.01;  // mps.density_weight: gamma, the mixed source's density term
     GradientModel gradient = GradientModel::Standard;                       // mps.gradient

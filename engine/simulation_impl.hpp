@@ -97,6 +97,7 @@ struct Simulation::Impl {
     }
     std::vector<std::uint8_t> outer_layer;  // the outermost surface layer (surface tension)
     std::vector<double> rho_s;              // density smoothed across the interface
+    bool wall_fluid_density = false;        // mps.wall_density = "fluid" (init)
     bool two_phase = false;
     bool harmonic = false;  // mps.interface = harmonic
     std::vector<std::uint8_t> dirichlet;

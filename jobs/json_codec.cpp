@@ -176,6 +176,10 @@ constexpr std::array<Name<InterfaceModel>, 2> kInterfaceModels{{
     {InterfaceModel::Smoothed, "smoothed"},
     {InterfaceModel::Harmonic, "harmonic"},
 }};
+constexpr std::array<Name<WallDensity>, 2> kWallDensities{{
+    {WallDensity::Water, "water"},
+    {WallDensity::Fluid, "fluid"},
+}};
 constexpr std::array<Name<PressureSource>, 2> kPressureSources{{
     {PressureSource::Density, "density"},
     {PressureSource::Mixed, "mixed"},
@@ -218,6 +222,7 @@ static_assert(complete(kPhaseSets, PhaseSet::WaterAir));
 static_assert(complete(kTurbulenceModels, TurbulenceModel::Smagorinsky));
 static_assert(complete(kSolverKinds, SolverKind::JacobiSweeps));
 static_assert(complete(kInterfaceModels, InterfaceModel::Harmonic));
+static_assert(complete(kWallDensities, WallDensity::Fluid));
 static_assert(complete(kPressureSources, PressureSource::Mixed));
 static_assert(complete(kGradientModels, GradientModel::Corrected));
 static_assert(complete(kSurfacePressures, SurfacePressure::Extrapolated));
@@ -514,6 +519,7 @@ const std::vector<Field>& fields() {
         number("mps.restitution", MEMBER(mps.restitution)),
         boolean("mps.clamp_negative_pressure", MEMBER(mps.clamp_negative_pressure)),
         enumeration("mps.interface", kInterfaceModels, MEMBER(mps.interface)),
+        enumeration("mps.wall_density", kWallDensities, MEMBER(mps.wall_density)),
         enumeration("mps.pressure_source", kPressureSources, MEMBER(mps.pressure_source)),
         number("mps.density_weight", MEMBER(mps.density_weight)),
         enumeration("mps.gradient", kGradientModels, MEMBER(mps.gradient)),

@@ -78,6 +78,10 @@ std::vector<Preset> make_presets() {
     // about its moving mean 0.030 against 0.102; the arrival no earlier (docs/validation.md).
     wall.turbulence.model = TurbulenceModel::MixingLength;
     wall.mps.gradient = GradientModel::Corrected;
+    // In two phases (phases = water-air) the walls take their neighbours' density, so
+    // that the wall particles at the sensor carry the air's pressure before the water
+    // arrives, not one of their own (docs/validation.md).
+    wall.mps.wall_density = WallDensity::Fluid;
     list.push_back({"dam-break-wall-pressure",
                     "Dam break onto a wall: a 1.2 x 0.6 m column (2H x H) at the left of a "
                     "3.22 m tank 1.8 m high, l0 = 15 mm (H/40), water only, 2 s "

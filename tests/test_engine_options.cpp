@@ -399,6 +399,46 @@ TEST_CASE("interface models and the mixed source: one phase agrees, still water 
     CHECK(max_ke < 0.03);  // measured 0.020 J/m (0.3 to 0.6 s)
 }
 
+TEST_CASE("walls under air carry the air's pressure, not one of their own", "[options][pressure]") {
+    // Still water 0.1 m deep under 0.05 m of air, 0.3 s. The walls beside the air should
+    // carry about the air's hydrostatic pressure, rho_air g (0.15 m - z) < 0.5 Pa (the
+    // oracle). With mps.wall_density = "fluid" they take their neighbours' density; with
+    // "water" (the engine's default) their rows are scaled as water's and hold up to 100 Pa
+    // of their own (measured), which is what makes this test able to fail.
+    for (const WallDensity wd : {WallDensity::Fluid, WallDensity::Water}) {
+        const bool fluid = wd == WallDensity::Fluid;
+        INFO("mps.wall_density " << (fluid ? "fluid" : "water"));
+        Settings w;
+        w.scenario = Scenario::Hydrostatic;
+        w.phases = PhaseSet::WaterAir;
+        w.particle_spacing = 0.005;
+        w.geometry.column_height = 0.1;
+        w.geometry.column_width = w.geometry.tank_length = 0.2;
+        w.geometry.tank_height = 0.15;
+        w.time.end = 0.3;
+        w.threads = 1;
+        w.output.gauges = {};
+        w.mps.wall_density = wd;
+        auto sim = make(w);
+        while (sim->step()) {}
+        REQUIRE(sim->stability().stable);
+        const Particles& P = sim->particles();
+        double worst = 0;
+        int walls = 0;
+        for (size_t i = 0; i < P.size(); ++i) {
+            if (P.kind[i] != Kind::Wall || P.z[i] < 0.11 || P.z[i] > 0.14) continue;
+            worst = std::max(worst, std::abs(P.p[i]));
+            ++walls;
+        }
+        INFO("largest |p| of the " << walls << " wall particles beside the air: " << worst);
+        REQUIRE(walls > 10);
+        if (fluid)
+            CHECK(worst < 5.0);  // measured 0.4 Pa
+        else
+            CHECK(worst > 20.0);  // measured 99.7 Pa
+    }
+}
+
 TEST_CASE("the default stabilisers keep the two-phase dam break alive where the bare scheme fails",
           "[options][two-phase]") {
     // dam-break-air at L/20, KF3, inviscid: one of the cells that failed before issue 11.

@@ -55,7 +55,8 @@ bool same_settings(const Settings& a, const Settings& b) {
            ma.clamp_negative_pressure == mb.clamp_negative_pressure &&
            ma.interface == mb.interface && ma.pressure_source == mb.pressure_source &&
            ma.density_weight == mb.density_weight && ma.gradient == mb.gradient &&
-           ma.surface_pressure == mb.surface_pressure && ma.anti_clustering == mb.anti_clustering &&
+           ma.surface_pressure == mb.surface_pressure && ma.wall_density == mb.wall_density &&
+           ma.anti_clustering == mb.anti_clustering &&
            ma.stabilization_distance == mb.stabilization_distance && ma.shifting == mb.shifting &&
            ma.shifting_coefficient == mb.shifting_coefficient && sa.kind == sb.kind &&
            sa.tolerance == sb.tolerance && sa.max_iterations == sb.max_iterations &&
@@ -159,6 +160,7 @@ TEST_CASE("presets hold the values they promise", "[params]") {
     const Settings& wall = find_preset("dam-break-wall-pressure")->settings;
     CHECK(wall.turbulence.model == TurbulenceModel::MixingLength);
     CHECK(wall.mps.gradient == GradientModel::Corrected);
+    CHECK(wall.mps.wall_density == WallDensity::Fluid);
     CHECK(wall.mps.pressure_source == PressureSource::Density);
     CHECK(wall.output.pressure_probes == std::vector<Point2>{{3.22, 0.16}});
 
@@ -395,6 +397,7 @@ TEST_CASE("every enumeration value reads and writes back", "[params]") {
         {"turbulence.model", {"none", "laminar", "constant", "mixing-length", "smagorinsky"}},
         {"solver.kind", {"cg", "cholmod", "jacobi-sweeps"}},
         {"mps.interface", {"smoothed", "harmonic"}},
+        {"mps.wall_density", {"water", "fluid"}},
         {"mps.pressure_source", {"density", "mixed"}},
         {"mps.gradient", {"standard", "corrected"}},
         {"mps.surface_pressure", {"zero", "extrapolated"}},
@@ -512,6 +515,7 @@ TEST_CASE("settings_to_json round-trips exactly", "[params]") {
     s.mps.clamp_negative_pressure = false;
     s.solver.kind = SolverKind::Cholmod;
     s.mps.interface = InterfaceModel::Harmonic;
+    s.mps.wall_density = WallDensity::Fluid;
     s.mps.pressure_source = PressureSource::Mixed;
     s.mps.density_weight = 1.0 / 7.0;
     s.mps.gradient = GradientModel::Corrected;
@@ -554,7 +558,7 @@ TEST_CASE("settings_to_json writes every key, nested, dt null when absent", "[pa
     CHECK(contains(text, "\"kernel\":\"KF1\""));
     CHECK(contains(text, "\"gauges\":[0.08,0.2,0.32,0.44]"));
     CHECK(text.rfind("{\"scenario\":\"dam-break\",\"particle_spacing\":0.0073,", 0) == 0);
-    CHECK(param_keys().size() == 57);
+    CHECK(param_keys().size() == 58);
 }
 
 TEST_CASE("mps-run --set overrides", "[params][cli]") {
