@@ -46,6 +46,21 @@ inline Settings dam_break(double l0, double end) {
     return s;
 }
 
+// The hydrostatic preset's tank (still water 0.1 m deep filling a 0.2 m tank, 0.15 m high,
+// l0 = 5 mm) with the engine's default scheme, one thread, no gauges.
+inline Settings still_water(double end) {
+    Settings s;
+    s.scenario = Scenario::Hydrostatic;
+    s.particle_spacing = 0.005;
+    s.geometry.column_height = 0.1;
+    s.geometry.column_width = s.geometry.tank_length = 0.2;
+    s.geometry.tank_height = 0.15;
+    s.time.end = end;
+    s.threads = 1;
+    s.output.gauges = {};
+    return s;
+}
+
 inline std::unique_ptr<Simulation> make(const Settings& s) {
     std::vector<FieldError> errors;
     auto sim = Simulation::create(s, Limits{}, &errors);

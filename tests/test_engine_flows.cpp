@@ -44,21 +44,13 @@ TEST_CASE("still water: pressure settles to rho g (H - z) and the water stays pu
     for (const Scheme& scheme : schemes) {
         const bool corrected = scheme.gradient == GradientModel::Corrected;
         INFO("scheme (mps.pressure_source, mps.gradient, mps.surface_pressure): " << scheme.name);
-        Settings s;  // the hydrostatic preset's values but for the scheme
+        Settings s = still_water(1.0);  // the hydrostatic preset's values but for the scheme
         s.mps.pressure_source = scheme.source;
         s.mps.gradient = scheme.gradient;
         s.mps.surface_pressure = scheme.surface;
-        s.scenario = Scenario::Hydrostatic;
-        s.particle_spacing = 0.005;
-        s.geometry.column_height = 0.1;
-        s.geometry.column_width = 0.2;
-        s.geometry.tank_length = 0.2;
-        s.geometry.tank_height = 0.15;
-        s.time.end = 1.0;
         s.output.gauges = {0.1};
         // Probes: on the floor, at mid-depth, on the right wall, in the air above the water.
         s.output.pressure_probes = {{0.1, 0.0}, {0.1, 0.05}, {0.2, 0.03}, {0.1, 0.14}};
-        s.threads = 1;
         const double l0 = s.particle_spacing, H = s.geometry.column_height;
         const double L = s.geometry.tank_length, rho = s.fluid.water_density, g = s.fluid.gravity;
 

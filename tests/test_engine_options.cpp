@@ -368,15 +368,7 @@ TEST_CASE("interface models and the mixed source: one phase agrees, still water 
 
     // Still water with the mixed source: the time-averaged pressure at the floor's probe
     // is rho g H within a few per cent, and the water stays at rest.
-    Settings w;
-    w.scenario = Scenario::Hydrostatic;
-    w.particle_spacing = 0.005;
-    w.geometry.column_height = 0.1;
-    w.geometry.column_width = w.geometry.tank_length = 0.2;
-    w.geometry.tank_height = 0.15;
-    w.time.end = 0.6;
-    w.threads = 1;
-    w.output.gauges = {};
+    Settings w = still_water(0.6);
     w.output.pressure_probes = {{0.1, 0.0}, {0.1, 0.05}};
     w.mps.pressure_source = PressureSource::Mixed;
     auto sim = make(w);
@@ -408,16 +400,8 @@ TEST_CASE("walls under air carry the air's pressure, not one of their own", "[op
     for (const WallDensity wd : {WallDensity::Fluid, WallDensity::Water}) {
         const bool fluid = wd == WallDensity::Fluid;
         INFO("mps.wall_density " << (fluid ? "fluid" : "water"));
-        Settings w;
-        w.scenario = Scenario::Hydrostatic;
+        Settings w = still_water(0.3);
         w.phases = PhaseSet::WaterAir;
-        w.particle_spacing = 0.005;
-        w.geometry.column_height = 0.1;
-        w.geometry.column_width = w.geometry.tank_length = 0.2;
-        w.geometry.tank_height = 0.15;
-        w.time.end = 0.3;
-        w.threads = 1;
-        w.output.gauges = {};
         w.mps.wall_density = wd;
         auto sim = make(w);
         while (sim->step()) {}
