@@ -25,6 +25,9 @@ enum class PressureSource { Density, Mixed };
 // The pressure gradient of the correction: Koshizuka & Oka's, or with the corrective
 // matrix that makes it exact for a linear field (docs/method.md section 7).
 enum class GradientModel { Standard, Corrected };
+// The pressure equation's Laplacian: Koshizuka & Oka's, or the higher-order one of Khayyer
+// & Gotoh (2010) from the kernel's own Laplacian (docs/method.md section 7).
+enum class LaplacianModel { Standard, HigherOrder };
 // The Dirichlet value of a free-surface water particle: 0 at its centre, or the pressure
 // extrapolated to the surface l0 / 2 beyond it (docs/method.md section 8).
 enum class SurfacePressure { Zero, Extrapolated };
@@ -82,6 +85,7 @@ struct MpsSettings {
     PressureSource pressure_source = PressureSource::Density;  // mps.pressure_source
     double density_weight = 0.01;  // mps.density_weight: gamma, the mixed source's density term
     GradientModel gradient = GradientModel::Standard;                       // mps.gradient
+    LaplacianModel laplacian = LaplacianModel::Standard;                    // mps.laplacian
     SurfacePressure surface_pressure = SurfacePressure::Zero;               // mps.surface_pressure
     AntiClustering anti_clustering = AntiClustering::DynamicStabilization;  // mps.anti_clustering
     double stabilization_distance = 0.8;  // mps.stabilization_distance: (l0) for the repair

@@ -14,6 +14,7 @@
 //   4. pressure Poisson equation, density-weighted (Khayyer & Gotoh 2013 form):
 //        sum_j a w_ij 2/(rho_i+rho_j) (p_i - p_j) + (kappa/dt^2) p_i
 //            = relax/dt^2 (n*_i - n0)/n0,          a = 2d / (lambda n0)
+//      (mps.laplacian = "higher-order": a w_ij becomes c lap w(r_ij), Khayyer & Gotoh 2010)
 //      under surface tension the Dirichlet value is the jump, and across a water-air
 //      pair p_j is seen shifted by it
 //   5. correction with the repulsive gradient of Koshizuka, Nobe & Oka (1998):
@@ -67,6 +68,8 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
     lat.n0_laplacian = sl.n0;
     lat.lambda = sl.lambda;
     lap_coef = 2.0 * d / (sl.lambda * sl.n0);
+    if (s.mps.laplacian == LaplacianModel::HigherOrder && kernel->laplacian && sl.r2_laplacian > 0)
+        hl_coef = 2.0 * d / sl.r2_laplacian;
     {
         const int m = static_cast<int>(std::ceil(s.mps.radius_number_density)) + 1;
         double mz = 0;

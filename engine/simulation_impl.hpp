@@ -54,6 +54,8 @@ struct Simulation::Impl {
     double skin = 0, search_radius = 0;
     LatticeConstants lat;
     double lap_coef = 0;  // 2d / (lambda n0_laplacian)
+    // mps.laplacian = "higher-order": 2d / sum_lattice r^2 lap w, else 0 (assemble()).
+    double hl_coef = 0;
     // |sum_j (r_j - r_i)/r_ij w_ij| of a particle on a flat surface of the lattice, and the
     // fraction of it above which a low-density particle counts as surface.
     double m_flat = 0;

@@ -418,6 +418,13 @@ void Simulation::Impl::assemble(double dt) {
     const bool tension_on = tension();
     const bool extrapolated = extrapolated_surface();
     const bool same_radius = re_l == re_n;  // then number_density() has w(r_ij, re_l)
+    // mps.laplacian = "higher-order" (Khayyer & Gotoh 2010, Appl. Ocean Res. 32:124): the
+    // Laplacian is the divergence of the kernel-weighted gradient, whose pair weight is the
+    // kernel's own Laplacian, lap w = w'' + (d - 1) w'/r (re/r^3 for KF1 in 2-D):
+    //   <lap p>_i = c sum_j (p_j - p_i) lap w(r_ij),   c = 2d / sum_lattice r^2 lap w,
+    // c making it exact for a quadratic field on the initial lattice, as lambda does for
+    // the standard form (Khayyer & Gotoh write c = 1/n0, 0.62 of this at re = 3.1 l0).
+    const bool higher_order = hl_coef > 0;
     // Pass 2: coefficients. Neighbour lists are sorted by index and unknown ids grow with
     // the index, so each row comes out sorted; the diagonal is slotted in its place.
 #pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
@@ -438,8 +445,12 @@ void Simulation::Impl::assemble(double dt) {
                        kernel->weight(std::sqrt(r2), re_g);
             if (r2 >= re_l * re_l) continue;  // the same test as pass 1
             if (diag < 0 && j > i) diag = slot++;
-            const double wij = same_radius ? w_n[k] : kernel->weight(std::sqrt(r2), re_l);
-            const double aij = over_rho_pair(i, j, lap_coef * wij);
+            double cij;  // the Laplacian's weight of the pair
+            if (higher_order)
+                cij = hl_coef * kernel->laplacian2d(std::sqrt(r2), re_l);
+            else
+                cij = lap_coef * (same_radius ? w_n[k] : kernel->weight(std::sqrt(r2), re_l));
+            const double aij = over_rho_pair(i, j, cij);
             sum += aij;
             if (unknown[j] >= 0) {
                 A.col[slot] = unknown[j];

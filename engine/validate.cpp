@@ -81,6 +81,14 @@ std::vector<FieldError> Simulation::validate(const Settings& s, const Limits& li
             "\"extrapolated\" needs mps.gradient = \"corrected\" (the surface particles' "
             "weight is carried only by the corrected gradient of the extrapolated value)");
 
+    if (s.mps.laplacian == LaplacianModel::HigherOrder) {
+        const Kernel* k = find_kernel(s.mps.kernel);
+        if (k && !k->laplacian)
+            bad("mps.laplacian",
+                "\"higher-order\" needs a kernel whose Laplacian is positive, KF1 or KF3 (" +
+                    s.mps.kernel + "'s is negative near r = 0)");
+    }
+
     positive("fluid.water_density", s.fluid.water_density);
     positive("fluid.air_density", s.fluid.air_density);
     in_range("fluid.water_viscosity", s.fluid.water_viscosity, 0.0, 1.0);

@@ -188,6 +188,10 @@ constexpr std::array<Name<GradientModel>, 2> kGradientModels{{
     {GradientModel::Standard, "standard"},
     {GradientModel::Corrected, "corrected"},
 }};
+constexpr std::array<Name<LaplacianModel>, 2> kLaplacianModels{{
+    {LaplacianModel::Standard, "standard"},
+    {LaplacianModel::HigherOrder, "higher-order"},
+}};
 constexpr std::array<Name<SurfacePressure>, 2> kSurfacePressures{{
     {SurfacePressure::Zero, "zero"},
     {SurfacePressure::Extrapolated, "extrapolated"},
@@ -225,6 +229,7 @@ static_assert(complete(kInterfaceModels, InterfaceModel::Harmonic));
 static_assert(complete(kWallDensities, WallDensity::Fluid));
 static_assert(complete(kPressureSources, PressureSource::Mixed));
 static_assert(complete(kGradientModels, GradientModel::Corrected));
+static_assert(complete(kLaplacianModels, LaplacianModel::HigherOrder));
 static_assert(complete(kSurfacePressures, SurfacePressure::Extrapolated));
 static_assert(complete(kAntiClustering, AntiClustering::DynamicStabilization));
 static_assert(complete(kShifting, Shifting::All));
@@ -523,6 +528,7 @@ const std::vector<Field>& fields() {
         enumeration("mps.pressure_source", kPressureSources, MEMBER(mps.pressure_source)),
         number("mps.density_weight", MEMBER(mps.density_weight)),
         enumeration("mps.gradient", kGradientModels, MEMBER(mps.gradient)),
+        enumeration("mps.laplacian", kLaplacianModels, MEMBER(mps.laplacian)),
         enumeration("mps.surface_pressure", kSurfacePressures, MEMBER(mps.surface_pressure)),
         enumeration("mps.anti_clustering", kAntiClustering, MEMBER(mps.anti_clustering)),
         number("mps.stabilization_distance", MEMBER(mps.stabilization_distance)),

@@ -30,6 +30,8 @@ TEST_CASE("still water: pressure settles to rho g (H - z) and the water stays pu
         GradientModel gradient;
         SurfacePressure surface;
         double mean_rel_bound;
+        LaplacianModel laplacian = LaplacianModel::Standard;
+        double max_speed_bound = 0.1;  // with the corrected gradient
     };
     const Scheme schemes[] = {
         {"density, standard", PressureSource::Density, GradientModel::Standard,
@@ -40,6 +42,9 @@ TEST_CASE("still water: pressure settles to rho g (H - z) and the water stays pu
          0.03},
         {"mixed, corrected, extrapolated (the preset)", PressureSource::Mixed,
          GradientModel::Corrected, SurfacePressure::Extrapolated, 0.02},
+        {"the preset with the higher-order Laplacian", PressureSource::Mixed,
+         GradientModel::Corrected, SurfacePressure::Extrapolated, 0.02, LaplacianModel::HigherOrder,
+         0.12},
     };
     for (const Scheme& scheme : schemes) {
         const bool corrected = scheme.gradient == GradientModel::Corrected;
@@ -48,6 +53,7 @@ TEST_CASE("still water: pressure settles to rho g (H - z) and the water stays pu
         s.mps.pressure_source = scheme.source;
         s.mps.gradient = scheme.gradient;
         s.mps.surface_pressure = scheme.surface;
+        s.mps.laplacian = scheme.laplacian;
         s.output.gauges = {0.1};
         // Probes: on the floor, at mid-depth, on the right wall, in the air above the water.
         s.output.pressure_probes = {{0.1, 0.0}, {0.1, 0.05}, {0.2, 0.03}, {0.1, 0.14}};
@@ -173,10 +179,11 @@ TEST_CASE("still water: pressure settles to rho g (H - z) and the water stays pu
         // The corrected gradient takes the jitter out: measured max KE 0.0020 J/m against
         // 0.026 (mixed) and 0.030 (density) with the standard gradient, max speed 0.062 m/s
         // against 0.19 and 0.20 (issue 11's target: 10 times below 0.03 J/m); with the
-        // extrapolated surface pressure 0.0028 J/m and 0.088 m/s (the surface layer moves).
+        // extrapolated surface pressure 0.0028 J/m and 0.088 m/s (the surface layer moves);
+        // with the higher-order Laplacian too 0.0025 J/m and 0.101 m/s.
         if (corrected) {
             CHECK(max_ke < 0.003);
-            CHECK(max_speed < 0.1);
+            CHECK(max_speed < scheme.max_speed_bound);
         }
         CHECK(gauge_lo > H - 2 * l0);
         CHECK(gauge_hi < H + 2 * l0);

@@ -76,3 +76,40 @@ TEST_CASE("kernel shapes: support, values and derivatives", "[kernels]") {
         CHECK(k.w(0.5 - 1e-9, 1.0) == Approx(k.w(0.5 + 1e-9, 1.0)).epsilon(1e-6));
     }
 }
+
+TEST_CASE("the higher-order Laplacian's weight is the kernel's 2-D Laplacian", "[kernels]") {
+    // Oracle: w'' + w'/r by central differences of w, and for a quadratic field on the
+    // lattice, c sum_j (phi_j - phi_i) lap w = lap phi = 2d (c = 2d / sum r^2 lap w).
+    for (const Kernel& k : kernels()) {
+        INFO(k.id);
+        CHECK((k.laplacian != nullptr) == k.singular);  // positive only for KF1 and KF3
+        if (!k.laplacian) {
+            CHECK(k.laplacian2d(0.5, 1.0) == 0.0);
+            continue;
+        }
+        for (double r = 0.1; r < 0.95; r += 0.05) {
+            const double h = 1e-4;
+            const double d2 = (k.w(r + h, 1.0) - 2 * k.w(r, 1.0) + k.w(r - h, 1.0)) / (h * h);
+            const double fd = d2 + k.dwdr(r, 1.0) / r;
+            CHECK(k.laplacian(r, 1.0) == Approx(fd).epsilon(1e-5));
+            CHECK(k.laplacian2d(r, 1.0) == k.laplacian(r, 1.0));
+            CHECK(k.laplacian(r, 1.0) > 0);
+        }
+        CHECK(k.laplacian(1.0, 1.0) == 0.0);
+        const double l0 = 0.01, re = 3.1 * l0;
+        const LatticeSums s = lattice_sums(k, re, l0);
+        REQUIRE(s.r2_laplacian > 0);
+        // phi = (x - 0.3 l0)^2 + z^2 about a particle at (0, 0): sum over the lattice.
+        double sum = 0;
+        for (int a = -4; a <= 4; ++a)
+            for (int c = -4; c <= 4; ++c) {
+                if (a == 0 && c == 0) continue;
+                const double x = a * l0, z = c * l0, r = std::hypot(x, z);
+                auto phi = [&](double px, double pz) {
+                    return (px - 0.3 * l0) * (px - 0.3 * l0) + pz * pz;
+                };
+                sum += (phi(x, z) - phi(0, 0)) * k.laplacian2d(r, re);
+            }
+        CHECK(2.0 * 2 / s.r2_laplacian * sum == Approx(4.0).epsilon(1e-9));
+    }
+}

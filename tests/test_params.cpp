@@ -55,8 +55,8 @@ bool same_settings(const Settings& a, const Settings& b) {
            ma.clamp_negative_pressure == mb.clamp_negative_pressure &&
            ma.interface == mb.interface && ma.pressure_source == mb.pressure_source &&
            ma.density_weight == mb.density_weight && ma.gradient == mb.gradient &&
-           ma.surface_pressure == mb.surface_pressure && ma.wall_density == mb.wall_density &&
-           ma.anti_clustering == mb.anti_clustering &&
+           ma.laplacian == mb.laplacian && ma.surface_pressure == mb.surface_pressure &&
+           ma.wall_density == mb.wall_density && ma.anti_clustering == mb.anti_clustering &&
            ma.stabilization_distance == mb.stabilization_distance && ma.shifting == mb.shifting &&
            ma.shifting_coefficient == mb.shifting_coefficient && sa.kind == sb.kind &&
            sa.tolerance == sb.tolerance && sa.max_iterations == sb.max_iterations &&
@@ -374,6 +374,25 @@ TEST_CASE("bad enumeration values list the allowed ones", "[params]") {
     CHECK(r.settings.mps.kernel == "KF1");
 }
 
+TEST_CASE("the higher-order Laplacian needs a kernel with a positive Laplacian", "[params]") {
+    const ParseResult bad =
+        parse_job(R"({"kernel": "KF2", "mps": {"laplacian": "higher-order"}})", kLimits);
+    REQUIRE(bad.errors.size() == 1);
+    REQUIRE(error_on(bad, "mps.laplacian"));
+    CHECK(contains(error_on(bad, "mps.laplacian")->message, "KF1 or KF3"));
+    for (const char* kernel : {"KF1", "KF3"}) {
+        INFO(kernel);
+        const ParseResult good = parse_job(
+            std::string(R"({"kernel": ")") + kernel + R"(", "mps": {"laplacian": "higher-order"}})",
+            kLimits);
+        CHECK(good.errors.empty());
+        CHECK(good.settings.mps.laplacian == LaplacianModel::HigherOrder);
+    }
+    const ParseResult typo = parse_job(R"({"mps": {"laplacian": "HL"}})", kLimits);
+    REQUIRE(error_on(typo, "mps.laplacian"));
+    CHECK(contains(error_on(typo, "mps.laplacian")->message, "\"standard\" or \"higher-order\""));
+}
+
 TEST_CASE("the extrapolated surface pressure needs the corrected gradient", "[params]") {
     const ParseResult bad = parse_job(
         R"({"mps": {"surface_pressure": "extrapolated", "gradient": "standard"}})", kLimits);
@@ -400,6 +419,7 @@ TEST_CASE("every enumeration value reads and writes back", "[params]") {
         {"mps.wall_density", {"water", "fluid"}},
         {"mps.pressure_source", {"density", "mixed"}},
         {"mps.gradient", {"standard", "corrected"}},
+        {"mps.laplacian", {"standard", "higher-order"}},
         {"mps.surface_pressure", {"zero", "extrapolated"}},
         {"mps.anti_clustering", {"none", "collision", "dynamic-stabilization"}},
         {"mps.shifting", {"none", "air", "all"}},
@@ -558,7 +578,7 @@ TEST_CASE("settings_to_json writes every key, nested, dt null when absent", "[pa
     CHECK(contains(text, "\"kernel\":\"KF1\""));
     CHECK(contains(text, "\"gauges\":[0.08,0.2,0.32,0.44]"));
     CHECK(text.rfind("{\"scenario\":\"dam-break\",\"particle_spacing\":0.0073,", 0) == 0);
-    CHECK(param_keys().size() == 58);
+    CHECK(param_keys().size() == 59);
 }
 
 TEST_CASE("mps-run --set overrides", "[params][cli]") {

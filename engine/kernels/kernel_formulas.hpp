@@ -13,6 +13,10 @@ inline double kf1(double r, double re) {
 inline double kf1_d(double r, double re) {
     return (r < re && r > 0) ? -re / (r * r) : 0.0;
 }
+// Its 2-D Laplacian w'' + w'/r = re/r^3 (positive: the higher-order Laplacian's weight).
+inline double kf1_lap(double r, double re) {
+    return (r < re && r > 0) ? re / (r * r * r) : 0.0;
+}
 
 // KF2, second-order polynomial (quadratic spline):
 // 2 - 4q^2 for q <= 1/2, 4(1 - q)^2 for 1/2 < q < 1.
@@ -33,6 +37,10 @@ inline double kf3(double r, double re) {
 }
 inline double kf3_d(double r, double re) {
     return (r < re && r > 0) ? -re / (r * r) + 1.0 / re : 0.0;
+}
+// Its 2-D Laplacian w'' + w'/r = re/r^3 + 1/(r re) (positive).
+inline double kf3_lap(double r, double re) {
+    return (r < re && r > 0) ? re / (r * r * r) + 1.0 / (r * re) : 0.0;
 }
 
 // KF4, third-order polynomial (Shakibaeinia & Jin 2010): (1 - q)^3.

@@ -20,6 +20,10 @@ struct Kernel {
     double (*dwdr)(double r, double re);  // derivative dw/dr, 0 for r >= re
     bool singular;                        // w -> infinity as r -> 0 (the rational kernels)
     int number;                           // 1 ... 6: the N of KFN
+    // The 2-D Laplacian of w, w'' + w'/r, for the higher-order Laplacian (Khayyer & Gotoh
+    // 2010); null for the smooth kernels, whose Laplacian is negative near r = 0 (it would
+    // couple close pairs with the wrong sign).
+    double (*laplacian)(double r, double re);
     // w(r, re), the same function as w but inlined into the caller's loop: a switch that
     // takes the same branch for every pair of a run (perfectly predicted) instead of an
     // indirect call the compiler cannot see through.
@@ -33,6 +37,14 @@ struct Kernel {
         default: return kernel_formulas::kf6(r, re);
         }
     }
+    // laplacian(r, re) inlined the same way; 0 for a kernel without one.
+    double laplacian2d(double r, double re) const {
+        switch (number) {
+        case 1: return kernel_formulas::kf1_lap(r, re);
+        case 3: return kernel_formulas::kf3_lap(r, re);
+        default: return 0.0;
+        }
+    }
 };
 
 // The registry: every kernel the engine knows, in id order.
@@ -44,10 +56,12 @@ std::string kernel_ids();
 
 // Lattice constants (docs/method.md section 4) of a 2-D square lattice of spacing l0 for
 // kernel k at radius re (m): n0 = sum_{j != i} w(r_ij) and
-// lambda = sum w r^2 / sum w, both over the neighbours of one interior particle.
+// lambda = sum w r^2 / sum w, both over the neighbours of one interior particle, and
+// (kernels with a Laplacian) sum r^2 lap w, which normalises the higher-order Laplacian.
 struct LatticeSums {
     double n0 = 0;
     double lambda = 0;
+    double r2_laplacian = 0;
 };
 LatticeSums lattice_sums(const Kernel& k, double re, double l0, int dimension = 2);
 
