@@ -425,14 +425,16 @@ TEST_CASE("walls under air carry the air's pressure, not one of their own", "[op
 
 TEST_CASE("the default stabilisers keep the two-phase dam break alive where the bare scheme fails",
           "[options][two-phase]") {
-    // dam-break-air at L/20, KF3, inviscid: one of the cells that failed before issue 11.
-    // Measured to 1.2 s: without the stabilisers the mechanical energy grows 257 % by
-    // 0.97 s (284 % by 0.27 s since session 7; air clustering flings water out); with the
-    // defaults (dynamic stabilization, shifting of the air) the run is stable to 4 s
-    // (docs/study.md, 54 of 54 runs).
+    // dam-break-air at L/20, inviscid, to 1.2 s. Until session 10 it was KF3: without
+    // the stabilisers its mechanical energy grew 257 % by 0.97 s (284 % by 0.27 s since
+    // session 7; air clustering flings water out). With the deflated CG of session 10
+    // (the same solution to the solver's tolerance, other round-off) the bare scheme
+    // survives 1.2 s with five kernels of six; KF4 fails at 1.145 s (energy +16.9 %).
+    // With the defaults (dynamic stabilization, shifting of the air) the runs are
+    // stable to 4 s (docs/study.md, 54 of 54 runs).
     Settings s = dam_break(0.0073, 1.2);
     s.phases = PhaseSet::WaterAir;
-    s.mps.kernel = "KF3";
+    s.mps.kernel = "KF4";
     s.turbulence.model = TurbulenceModel::None;
     auto run = [](const Settings& settings) {
         auto sim = make(settings);

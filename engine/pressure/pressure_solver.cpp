@@ -33,16 +33,23 @@ double relative_residual(const CsrMatrix& a, const Eigen::VectorXd& b, const Eig
     return (b - as_eigen(a) * x).norm() / nb;
 }
 
-// Conjugate gradients, started from the previous pressure, with a two-level additive
-// preconditioner
-//     M^-1 = D^-1 + P A_c^-1 P^T
+// Conjugate gradients, started from the previous pressure, with the two-level
+// preconditioner A-DEF2 of Tang, Nabben, Vuik & Erlangga (2009, J. Sci. Comput. 39:340):
+//     M^-1 = Q D^-1 + P A_c^-1 P^T,    Q = I - P A_c^-1 P^T A,
 // D the diagonal (Jacobi), P the piecewise-constant prolongation from aggregates of
 // neighbouring unknowns (a node and its free neighbours, greedily), A_c = P^T A P
 // ordered (AMD) and factorised (LDL^T) each step by CoarseLdl, which allocates nothing
-// once its arrays have grown. The coarse correction takes out the smooth,
-// long-wavelength error that Jacobi alone removes in O(sqrt N) iterations, so the count
-// stays nearly flat as N grows (docs/performance.md). Below kCoarseMin unknowns it is
-// plain Jacobi-CG. The loops run in one OpenMP region; the coarse solve is serial.
+// once its arrays have grown. Applied to r: y = D^-1 r, then
+//     z = y + P A_c^-1 (P^T r - (A P)^T y),
+// one coarse solve, whose right-hand side is one gather over the kept rows of (A P)^T
+// (P^T A = (A P)^T, A symmetric). The start is deflated too, x += P A_c^-1 P^T r, so that
+// P^T r = 0 and the iteration is the symmetric DEF2 in exact arithmetic; the P^T r term
+// keeps it robust to round-off. Against the additive M^-1 = D^-1 + P A_c^-1 P^T it
+// replaced (session 10): 41 -> 28 iterations at 9.2k, the solve 17 % cheaper
+// (docs/performance.md). The coarse space takes out the smooth, long-wavelength error
+// that Jacobi alone removes in O(sqrt N) iterations, so the count stays nearly flat as N
+// grows. Below kCoarseMin unknowns it is plain Jacobi-CG. The loops run in one OpenMP
+// region; only the coarse triangular solves are serial.
 class CgSolver final : public PressureSolver {
 public:
     CgSolver(const SolverSettings& s, int threads) : settings_(s), threads_(threads) {}
@@ -70,8 +77,9 @@ public:
         // Each thread owns the same block of rows in every loop, so a loop that reads only
         // its own rows' values needs no barrier before it; the dot products are summed from
         // per-thread partials in thread order (bit-identical from run to run). A CG
-        // iteration has five barriers: after q = A p, after the update of r, after the
-        // coarse solve, after z, after p (docs/performance.md, "Shared cores").
+        // iteration has six barriers: after q = A p, after the update of r, after the
+        // coarse right-hand side, after the coarse solve, after z, after p
+        // (docs/performance.md, "Shared cores").
         TeamSums sums(threads_, partial_);
         double bb = 0, rr = 0;
         int it = 0;
@@ -102,7 +110,43 @@ public:
             const double my_bb = team.total(0);
             double my_rr = team.total(1);
             const bool bad = team.total(2) > 0;
+            if (two_level && !bad) {
+                // The start deflated: x += P A_c^-1 P^T r, so that P^T r = 0.
+                const ThreadBlock cb = thread_block(nc_, team.thread(), team.threads());
+                for (int c = cb.lo; c < cb.hi; ++c) {
+                    double s = 0;
+                    for (int m = member_start_[c]; m < member_start_[c + 1]; ++m)
+                        s += r_[members_[m]];
+                    rc_[c] = s;
+                    // From here on rc = P^T r - (A P)^T D^-1 r in one gather: the
+                    // coefficient of r_j is [j in c] - (A P)_jc / A_jj.
+                    for (int k = azt_start_[c]; k < azt_start_[c + 1]; ++k) {
+                        const int j = azt_index_[k];
+                        azt_value_[k] = (agg_[j] == c ? 1.0 : 0.0) - azt_value_[k] * inv_diag_[j];
+                    }
+                }
+                team.sync();
+                if (team.first()) coarse_.solve(rc_.data(), ec_.data());
+                team.sync();
+                for (int i = lo; i < hi; ++i) x[i] += ec_[agg_[i]];
+                team.sync();
+                double l_rr2 = 0;
+                for (int i = lo; i < hi; ++i) {
+                    double ax = 0;
+                    for (int k = rs[i]; k < rs[i + 1]; ++k) ax += val[k] * x[col[k]];
+                    r_[i] = b[i] - ax;
+                    l_rr2 += r_[i] * r_[i];
+                }
+                team.mine(7) = l_rr2;
+                team.sync();
+                my_rr = team.total(7);
+            }
             // z = M^-1 r, p = z.
+            if (two_level) {
+                const ThreadBlock cb = thread_block(nc_, team.thread(), team.threads());
+                coarse_rhs(cb.lo, cb.hi);
+                team.sync();
+            }
             if (team.first()) coarse_correction(two_level);
             team.sync();
             double l_rz = 0;
@@ -137,6 +181,11 @@ public:
                 }
                 team.mine(5) = l_rr_new;
                 team.sync();
+                if (two_level) {
+                    const ThreadBlock cb = thread_block(nc_, team.thread(), team.threads());
+                    coarse_rhs(cb.lo, cb.hi);
+                    team.sync();
+                }
                 if (team.first()) coarse_correction(two_level);
                 team.sync();
                 double l_rz_new = 0;
@@ -200,8 +249,9 @@ private:
                 }
             if (agg_[i] < 0) agg_[i] = nc++;
         }
-        // A_c row by row with a sparse accumulator (the members of each aggregate, then
-        // their rows), straight into compressed columns (A_c is symmetric). The rows are
+        // (A P)^T and A_c = P^T (A P) row by row with sparse accumulators (the members of
+        // each aggregate, then their rows), A_c straight into compressed columns (it is
+        // symmetric). The rows are
         // shared out among the threads in contiguous blocks, each with an accumulator and
         // output of its own, and concatenated in order: each row's sums are taken in the
         // same order as by one thread, so A_c is the same to the bit.
@@ -214,6 +264,7 @@ private:
             for (int i = 0; i < n; ++i) members_[fill_[agg_[i]]++] = i;
         }
         c_start_.assign(nc + 1, 0);
+        azt_start_.assign(nc + 1, 0);
         if (static_cast<int>(team_.size()) < threads_) team_.resize(threads_);
         int used = 1;
 #pragma omp parallel num_threads(threads_)
@@ -226,19 +277,35 @@ private:
             w.acc.resize(nc);
             w.index.clear();
             w.value.clear();
+            w.fmarker.assign(n, -1);
+            w.facc.resize(n);
+            w.findex.clear();
+            w.fvalue.clear();
             for (int c = w.block.lo; c < w.block.hi; ++c) {
                 w.cols.clear();
+                w.fcols.clear();
                 for (int m = member_start_[c]; m < member_start_[c + 1]; ++m) {
                     const int i = members_[m];
+                    // (A P)^T's row c: column j sums A_mj over the members m.
                     for (int k = a.row_start[i]; k < a.row_start[i + 1]; ++k) {
-                        const int cc = agg_[a.col[k]];
-                        if (w.marker[cc] != c) {
-                            w.marker[cc] = c;
-                            w.acc[cc] = 0;
-                            w.cols.push_back(cc);
+                        const int j = a.col[k];
+                        if (w.fmarker[j] != c) {
+                            w.fmarker[j] = c;
+                            w.facc[j] = 0;
+                            w.fcols.push_back(j);
                         }
-                        w.acc[cc] += a.val[k];
+                        w.facc[j] += a.val[k];
                     }
+                }
+                // A_c's row c = P^T of it: the columns j summed by aggregate.
+                for (int j : w.fcols) {
+                    const int cc = agg_[j];
+                    if (w.marker[cc] != c) {
+                        w.marker[cc] = c;
+                        w.acc[cc] = 0;
+                        w.cols.push_back(cc);
+                    }
+                    w.acc[cc] += w.facc[j];
                 }
                 std::sort(w.cols.begin(), w.cols.end());
                 for (int cc : w.cols) {
@@ -246,6 +313,11 @@ private:
                     w.value.push_back(w.acc[cc]);
                 }
                 c_start_[c + 1] = static_cast<int>(w.cols.size());
+                for (int j : w.fcols) {  // in first-touch order: the sums need no sort
+                    w.findex.push_back(j);
+                    w.fvalue.push_back(w.facc[j]);
+                }
+                azt_start_[c + 1] = static_cast<int>(w.fcols.size());
             }
         }
         for (int c = 0; c < nc; ++c) c_start_[c + 1] += c_start_[c];
@@ -256,17 +328,37 @@ private:
             std::copy(w.index.begin(), w.index.end(), c_index_.begin() + c_start_[w.block.lo]);
             std::copy(w.value.begin(), w.value.end(), c_value_.begin() + c_start_[w.block.lo]);
         }
+        {  // (A P)^T, concatenated the same way
+            for (int c = 0; c < nc; ++c) azt_start_[c + 1] += azt_start_[c];
+            azt_index_.resize(azt_start_[nc]);
+            azt_value_.resize(azt_start_[nc]);
+            for (int t = 0; t < used; ++t) {
+                const CoarseRows& w = team_[t];
+                std::copy(w.findex.begin(), w.findex.end(),
+                          azt_index_.begin() + azt_start_[w.block.lo]);
+                std::copy(w.fvalue.begin(), w.fvalue.end(),
+                          azt_value_.begin() + azt_start_[w.block.lo]);
+            }
+        }
+        nc_ = nc;
         rc_.resize(nc);
         ec_.resize(nc);
         return coarse_.factor(nc, c_start_, c_index_, c_value_);
     }
 
-    // ec = A_c^-1 P^T r (one thread).
+    // ec = A_c^-1 rc (one thread).
     void coarse_correction(bool two_level) {
-        if (!two_level) return;
-        std::fill(rc_.begin(), rc_.end(), 0.0);
-        for (size_t i = 0; i < agg_.size(); ++i) rc_[agg_[i]] += r_[i];
-        coarse_.solve(rc_.data(), ec_.data());
+        if (two_level) coarse_.solve(rc_.data(), ec_.data());
+    }
+    // A-DEF2's coarse right-hand side for aggregates [lo, hi) (each thread its block;
+    // gathers, no races): rc = P^T r - (A P)^T D^-1 r, the coefficients combined.
+    void coarse_rhs(int lo, int hi) {
+        for (int c = lo; c < hi; ++c) {
+            double s = 0;
+            for (int k = azt_start_[c]; k < azt_start_[c + 1]; ++k)
+                s += azt_value_[k] * r_[azt_index_[k]];
+            rc_[c] = s;
+        }
     }
 
     SolverSettings settings_;
@@ -278,10 +370,13 @@ private:
     // no allocation is made once they have grown).
     struct alignas(64) CoarseRows {  // a cache line of its own: no false sharing
         ThreadBlock block;
-        std::vector<int> marker, cols, index;
-        std::vector<double> acc, value;
+        std::vector<int> marker, cols, index, fmarker, fcols, findex;
+        std::vector<double> acc, value, facc, fvalue;
     };
     std::vector<CoarseRows> team_;
+    int nc_ = 0;
+    std::vector<int> azt_start_, azt_index_;  // (A P)^T by aggregate: fine columns
+    std::vector<double> azt_value_;
     CoarseLdl coarse_;  // A_c's ordering and factor, on arrays it keeps
     std::vector<double> rc_, ec_;
 };

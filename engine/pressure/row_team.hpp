@@ -48,6 +48,8 @@ public:
     int lo() const { return lo_; }  // this thread's rows: [lo, hi)
     int hi() const { return hi_; }
     bool first() const { return tid_ == 0; }
+    int thread() const { return tid_; }
+    int threads() const { return nt_; }
     // This thread's partial sum in slot k (0 <= k < TeamSums::kSlots).
     double& mine(int k) { return mine_[k]; }
     // Every thread's partials of slot k, summed in thread order (after a sync()).
