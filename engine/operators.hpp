@@ -29,7 +29,8 @@ struct Stencil {
     const std::vector<double>& z;
     const NeighborGrid& grid;
     const Kernel& kernel;
-    double re;  // support (m)
+    double re;          // support (m)
+    bool near = false;  // the grid's near list covers re (it is shorter; the same sums)
 };
 
 struct AllNeighbours {
@@ -39,9 +40,11 @@ struct AllNeighbours {
 // visit(j, dx, dz, r2) for each listed neighbour j with r_ij < re and use(j).
 template <class Visit, class Use = AllNeighbours>
 inline void for_each_neighbour(const Stencil& s, int i, Visit&& visit, Use use = {}) {
-    const std::vector<int>& nb = s.grid.index();
+    const std::vector<int>& nb = s.near ? s.grid.near_index() : s.grid.index();
     const double re2 = s.re * s.re;
-    for (int k = s.grid.begin(i); k < s.grid.end(i); ++k) {
+    const int first = s.near ? s.grid.near_begin(i) : s.grid.begin(i);
+    const int last = s.near ? s.grid.near_end(i) : s.grid.end(i);
+    for (int k = first; k < last; ++k) {
         const int j = nb[k];
         const double dx = s.x[j] - s.x[i], dz = s.z[j] - s.z[i];
         const double r2 = dx * dx + dz * dz;

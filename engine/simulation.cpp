@@ -86,6 +86,9 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
     // particle has moved skin / 2 since the last build.
     skin = 0.6 * l0;
     search_radius = std::max({re_n, re_g, re_l}) + skin;
+    // A second list at re_g + skin for the loops of the gradient's support and below:
+    // (2.7 / 3.7)^2, about half the pairs, at the usual radii.
+    near_cover = re_g + skin < search_radius ? re_g : 0;
 
     const size_t n = P.size();
     id.resize(n);
@@ -226,7 +229,7 @@ void Simulation::Impl::refresh_neighbours() {
     for (size_t i = 0; i < n; ++i)
         in_grid[i] =
             active[i] && P.x[i] >= lo && P.x[i] <= xhi && P.z[i] >= lo && P.z[i] <= escape_ceiling;
-    grid.build(P.x, P.z, in_grid, search_radius, threads);
+    grid.build(P.x, P.z, in_grid, search_radius, threads, near_cover > 0 ? near_cover + skin : 0);
     x_built = P.x;
     z_built = P.z;
     grid_stale = false;

@@ -52,6 +52,9 @@ struct Simulation::Impl {
     const Kernel* kernel = nullptr;
     double re_n = 0, re_g = 0, re_l = 0;  // radii (m)
     double skin = 0, search_radius = 0;
+    // The near list's support: re_g (the gradient's, the largest of the small ones: the
+    // collisions' and the repair's are below l0), when it is below the list's; else 0.
+    double near_cover = 0;
     LatticeConstants lat;
     double lap_coef = 0;  // 2d / (lambda n0_laplacian)
     // mps.laplacian = "higher-order": 2d / sum_lattice r^2 lap w, else 0 (assemble()).
@@ -130,7 +133,10 @@ struct Simulation::Impl {
     long water_count = 0;
     double escape_ceiling = 0;
 
-    Stencil stencil(double re) const { return Stencil{P.x, P.z, grid, *kernel, re}; }
+    // The near list (built at near_cover + skin) serves every support up to near_cover.
+    Stencil stencil(double re) const {
+        return Stencil{P.x, P.z, grid, *kernel, re, near_cover > 0 && re <= near_cover};
+    }
     // x / rho of the pair (i, j) in the pressure equation (docs/method.md section 8):
     //   smoothed (Khayyer & Gotoh 2013): x 2 / (rho~_i + rho~_j) on the smoothed densities;
     //   harmonic (Duan, Chen, Koshizuka & Xiang 2017): x (1/rho_i + 1/rho_j) / 2 on the raw
@@ -174,7 +180,10 @@ struct Simulation::Impl {
     void surface_tension();
     void predict(double dt);
     bool implicit_viscosity(double dt);
-    void size_rows(const std::vector<int>& row_of, int m, CsrMatrix& M) const;
+    // M's row starts for the rows row_of[i] >= 0 (pairs within re_l); at_number_density:
+    // at the positions of the last number_density(), whose marks in w_n it may use.
+    void size_rows(const std::vector<int>& row_of, int m, CsrMatrix& M,
+                   bool at_number_density) const;
     // nu_ij of the velocity Laplacian (docs/method.md section 6), nui = nu_i + nu_t,i.
     double nu_pair(int i, int j, double nui) const {
         if (!is_fluid(P.kind[j])) return nui;  // a wall at rest takes i's own value

@@ -147,7 +147,7 @@ bool Simulation::Impl::implicit_viscosity(double dt) {
     for (int i = 0; i < n; ++i) viscous_row[i] = is_fluid(P.kind[i]) && active[i] ? m++ : -1;
     const std::vector<int>& nb = grid.index();
     const double re2 = re_l * re_l;
-    size_rows(viscous_row, m, Av);
+    size_rows(viscous_row, m, Av, false);  // at r^n, before number_density()
     bv.resize(m);
     xv.resize(m);
     const double h = dt * lap_coef;
@@ -245,7 +245,7 @@ void Simulation::Impl::number_density() {
     const std::vector<int>& nb = grid.index();
     const double re_n2 = re_n * re_n;
     // The pair weights w(r_ij, re_n) at r*, kept for assemble() (the same positions; the
-    // Laplacian's radius is usually re_n's), in the neighbour list's slots.
+    // Laplacian's radius is usually re_n's), in the neighbour list's slots; -1 beyond re_n.
     w_n.resize(static_cast<size_t>(grid.pair_count()));
 #pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
     for (long i = 0; i < n; ++i) {
@@ -261,7 +261,10 @@ void Simulation::Impl::number_density() {
             const int j = nb[k];
             const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
             const double r2 = dx * dx + dz * dz;
-            if (r2 >= re_n2) continue;
+            if (r2 >= re_n2) {
+                w_n[k] = -1;  // beyond re_n: size_rows() and assemble() skip the slot
+                continue;
+            }
             const double r = std::sqrt(r2);
             const double wij = kernel->weight(r, re_n);
             w_n[k] = wij;
@@ -374,10 +377,14 @@ void Simulation::Impl::surface_tension() {
 // Pass 1 of a Laplacian-shaped CSR matrix (the pressure equation, the implicit viscous
 // term): row row_of[i] >= 0 of particle i holds the diagonal and each neighbour j with
 // row_of[j] >= 0 within re_l. Sizes row_start, col and val for the m rows.
-void Simulation::Impl::size_rows(const std::vector<int>& row_of, int m, CsrMatrix& M) const {
+void Simulation::Impl::size_rows(const std::vector<int>& row_of, int m, CsrMatrix& M,
+                                 bool at_number_density) const {
     const int n = static_cast<int>(P.size());
     const std::vector<int>& nb = grid.index();
     const double re2 = re_l * re_l;
+    // At number_density()'s positions with re_l = re_n, it has marked the slots within
+    // re_l (w_n >= 0): the same test without the distances.
+    const bool marked = at_number_density && re_l == re_n;
     M.rows = m;
     M.row_start.assign(m + 1, 0);
 #pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
@@ -387,6 +394,10 @@ void Simulation::Impl::size_rows(const std::vector<int>& row_of, int m, CsrMatri
         for (int k = grid.begin(i); k < grid.end(i); ++k) {
             const int j = nb[k];
             if (row_of[j] < 0) continue;
+            if (marked) {
+                count += w_n[k] >= 0;
+                continue;
+            }
             const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
             if (dx * dx + dz * dz < re2) ++count;
         }
@@ -403,7 +414,7 @@ void Simulation::Impl::assemble(double dt) {
     int m = 0;
     for (int i = 0; i < n; ++i) unknown[i] = dirichlet[i] ? -1 : m++;
     const std::vector<int>& nb = grid.index();
-    size_rows(unknown, m, A);  // pass 1
+    size_rows(unknown, m, A, true);  // pass 1
     b.resize(m);
     xsol.resize(m);
     const double n0 = lat.n0_number_density;
@@ -425,6 +436,8 @@ void Simulation::Impl::assemble(double dt) {
     // c making it exact for a quadratic field on the initial lattice, as lambda does for
     // the standard form (Khayyer & Gotoh write c = 1/n0, 0.62 of this at re = 3.1 l0).
     const bool higher_order = hl_coef > 0;
+    // Slots number_density() marked beyond re_n = re_l hold no pair of either sum here.
+    const bool skip_marked = same_radius && re_g <= re_l;
     // Pass 2: coefficients. Neighbour lists are sorted by index and unknown ids grow with
     // the index, so each row comes out sorted; the diagonal is slotted in its place.
 #pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
@@ -438,6 +451,7 @@ void Simulation::Impl::assemble(double dt) {
         for (int k = grid.begin(i); k < grid.end(i); ++k) {
             const int j = nb[k];
             if (P.kind[j] == Kind::Dummy || !active[j]) continue;
+            if (skip_marked && w_n[k] < 0) continue;  // beyond re_l (>= re_g): nothing to add
             const double dx = P.x[j] - P.x[i], dz = P.z[j] - P.z[i];
             const double r2 = dx * dx + dz * dz;
             if (mixed && r2 < re_g2 && r2 > 0)

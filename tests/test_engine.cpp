@@ -55,7 +55,18 @@ void check_grid_against_brute_force(const std::vector<double>& x, const std::vec
                                     const std::vector<std::uint8_t>& inc, double radius,
                                     int threads) {
     NeighborGrid grid;
-    grid.build(x, z, inc, radius, threads);
+    // With a near list at 0.7 of the radius: exactly brute force's pairs within it, in
+    // index order (a subsequence of the full list).
+    const double near_radius = 0.7 * radius;
+    grid.build(x, z, inc, radius, threads, near_radius);
+    const auto near_ref = brute_neighbours(x, z, inc, near_radius);
+    long near_mismatched = 0;
+    for (int i = 0; i < static_cast<int>(x.size()); ++i) {
+        const std::vector<int> near(grid.near_index().begin() + grid.near_begin(i),
+                                    grid.near_index().begin() + grid.near_end(i));
+        if (near != near_ref[i]) ++near_mismatched;
+    }
+    CHECK(near_mismatched == 0);
     const auto ref = brute_neighbours(x, z, inc, radius);
     const int n = static_cast<int>(x.size());
     long pairs = 0, mismatched = 0, unsorted = 0, beyond = 0, excluded_listed = 0,

@@ -11,10 +11,16 @@
 namespace mps {
 
 void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>& z,
-                         const std::vector<std::uint8_t>& include, double radius, int threads) {
+                         const std::vector<std::uint8_t>& include, double radius, int threads,
+                         double near_radius) {
     const int n = static_cast<int>(x.size());
     offset_.assign(n + 1, 0);
     index_.clear();
+    has_near_ = near_radius > 0 && near_radius < radius;
+    if (has_near_) {
+        near_offset_.assign(n + 1, 0);
+        near_index_.clear();
+    }
     if (n == 0) return;
 
     double xmin = INFINITY, xmax = -INFINITY, zmin = INFINITY, zmax = -INFINITY;
@@ -57,7 +63,7 @@ void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>
     // sort; the buffers are then concatenated in thread order. The lists are the same as
     // a scan and a sort would give (the test against brute force), so every sum over them
     // is too. Nothing is allocated once the buffers have grown.
-    const double r2 = radius * radius;
+    const double r2 = radius * radius, near_r2 = near_radius * near_radius;
     const int want = std::max(1, threads);
     if (static_cast<int>(team_.size()) < want) team_.resize(want);
     int used = 1;
@@ -68,10 +74,12 @@ void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>
         Scratch& b = team_[t];
         b.block = thread_block(n, t, nt);
         b.list.clear();
+        b.near.clear();
         for (int i = b.block.lo; i < b.block.hi; ++i) {
             const int c = cell_of_[i];
             if (c < 0) {
                 offset_[i + 1] = 0;
+                if (has_near_) near_offset_[i + 1] = 0;
                 continue;
             }
             const int cx = c % nx, cz = c / nx;
@@ -113,6 +121,14 @@ void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>
             }
             b.list.insert(b.list.end(), b.runs.begin(), b.runs.end());
             offset_[i + 1] = static_cast<int>(b.runs.size());
+            if (has_near_) {
+                const size_t before = b.near.size();
+                for (const int j : b.runs) {
+                    const double ddx = x[j] - x[i], ddz = z[j] - z[i];
+                    if (ddx * ddx + ddz * ddz < near_r2) b.near.push_back(j);
+                }
+                near_offset_[i + 1] = static_cast<int>(b.near.size() - before);
+            }
         }
     }
     for (int i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
@@ -120,6 +136,12 @@ void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>
     for (int t = 0; t < used; ++t)
         std::copy(team_[t].list.begin(), team_[t].list.end(),
                   index_.begin() + offset_[team_[t].block.lo]);
+    if (!has_near_) return;
+    for (int i = 0; i < n; ++i) near_offset_[i + 1] += near_offset_[i];
+    near_index_.resize(near_offset_[n]);
+    for (int t = 0; t < used; ++t)
+        std::copy(team_[t].near.begin(), team_[t].near.end(),
+                  near_index_.begin() + near_offset_[team_[t].block.lo]);
 }
 
 }  // namespace mps
