@@ -98,7 +98,10 @@ void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>
                         const int j = sorted_[k];
                         if (j == i) continue;
                         const double ddx = x[j] - x[i], ddz = z[j] - z[i];
-                        if (ddx * ddx + ddz * ddz < r2) b.runs.push_back(j);
+                        const double d2 = ddx * ddx + ddz * ddz;
+                        // 2j + [closer than near_radius]: the order is j's, the flag rides
+                        // through the merge.
+                        if (d2 < r2) b.runs.push_back(2 * j + (d2 < near_r2 ? 1 : 0));
                     }
                     const int size = static_cast<int>(b.runs.size());
                     if (size > bounds[nr]) bounds[++nr] = size;  // a non-empty run
@@ -119,16 +122,13 @@ void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>
                 nr = m;
                 std::swap(b.runs, b.merged);
             }
-            b.list.insert(b.list.end(), b.runs.begin(), b.runs.end());
-            offset_[i + 1] = static_cast<int>(b.runs.size());
-            if (has_near_) {
-                const size_t before = b.near.size();
-                for (const int j : b.runs) {
-                    const double ddx = x[j] - x[i], ddz = z[j] - z[i];
-                    if (ddx * ddx + ddz * ddz < near_r2) b.near.push_back(j);
-                }
-                near_offset_[i + 1] = static_cast<int>(b.near.size() - before);
+            const size_t before = b.near.size();
+            for (const int v : b.runs) {
+                b.list.push_back(v >> 1);
+                if (has_near_ && (v & 1)) b.near.push_back(v >> 1);
             }
+            offset_[i + 1] = static_cast<int>(b.runs.size());
+            if (has_near_) near_offset_[i + 1] = static_cast<int>(b.near.size() - before);
         }
     }
     for (int i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
