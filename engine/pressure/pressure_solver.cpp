@@ -110,21 +110,13 @@ public:
             const double my_bb = team.total(0);
             double my_rr = team.total(1);
             const bool bad = team.total(2) > 0;
+            // This thread's block of aggregates, for the coarse gathers.
+            const ThreadBlock cb =
+                two_level ? thread_block(nc_, team.thread(), team.threads()) : ThreadBlock{};
+            if (two_level) fold_diagonal(cb.lo, cb.hi);  // D^-1 is known from here on
             if (two_level && !bad) {
                 // The start deflated: x += P A_c^-1 P^T r, so that P^T r = 0.
-                const ThreadBlock cb = thread_block(nc_, team.thread(), team.threads());
-                for (int c = cb.lo; c < cb.hi; ++c) {
-                    double s = 0;
-                    for (int m = member_start_[c]; m < member_start_[c + 1]; ++m)
-                        s += r_[members_[m]];
-                    rc_[c] = s;
-                    // From here on rc = P^T r - (A P)^T D^-1 r in one gather: the
-                    // coefficient of r_j is [j in c] - (A P)_jc / A_jj.
-                    for (int k = azt_start_[c]; k < azt_start_[c + 1]; ++k) {
-                        const int j = azt_index_[k];
-                        azt_value_[k] = (agg_[j] == c ? 1.0 : 0.0) - azt_value_[k] * inv_diag_[j];
-                    }
-                }
+                restrict_residual(cb.lo, cb.hi);
                 team.sync();
                 if (team.first()) coarse_.solve(rc_.data(), ec_.data());
                 team.sync();
@@ -143,7 +135,6 @@ public:
             }
             // z = M^-1 r, p = z.
             if (two_level) {
-                const ThreadBlock cb = thread_block(nc_, team.thread(), team.threads());
                 coarse_rhs(cb.lo, cb.hi);
                 team.sync();
             }
@@ -182,7 +173,6 @@ public:
                 team.mine(5) = l_rr_new;
                 team.sync();
                 if (two_level) {
-                    const ThreadBlock cb = thread_block(nc_, team.thread(), team.threads());
                     coarse_rhs(cb.lo, cb.hi);
                     team.sync();
                 }
@@ -350,8 +340,26 @@ private:
     void coarse_correction(bool two_level) {
         if (two_level) coarse_.solve(rc_.data(), ec_.data());
     }
-    // A-DEF2's coarse right-hand side for aggregates [lo, hi) (each thread its block;
-    // gathers, no races): rc = P^T r - (A P)^T D^-1 r, the coefficients combined.
+    // build_coarse() keeps (A P)^T; once D is known, each of its entries becomes the
+    // coefficient of r_j in A-DEF2's coarse right-hand side, [j in c] - (A P)_jc / A_jj,
+    // so that coarse_rhs() is one gather (aggregates [lo, hi), each thread its block).
+    void fold_diagonal(int lo, int hi) {
+        for (int c = lo; c < hi; ++c)
+            for (int k = azt_start_[c]; k < azt_start_[c + 1]; ++k) {
+                const int j = azt_index_[k];
+                azt_value_[k] = (agg_[j] == c ? 1.0 : 0.0) - azt_value_[k] * inv_diag_[j];
+            }
+    }
+    // rc = P^T r for aggregates [lo, hi).
+    void restrict_residual(int lo, int hi) {
+        for (int c = lo; c < hi; ++c) {
+            double s = 0;
+            for (int m = member_start_[c]; m < member_start_[c + 1]; ++m) s += r_[members_[m]];
+            rc_[c] = s;
+        }
+    }
+    // A-DEF2's coarse right-hand side for aggregates [lo, hi) (gathers, no races):
+    // rc = P^T r - (A P)^T D^-1 r, on the coefficients fold_diagonal() made.
     void coarse_rhs(int lo, int hi) {
         for (int c = lo; c < hi; ++c) {
             double s = 0;
