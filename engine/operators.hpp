@@ -15,6 +15,8 @@
 // the sums; the caller applies d / n0 or 2d / (lambda n0).
 #pragma once
 
+#include <algorithm>
+
 #include <array>
 #include <cmath>
 #include <vector>
@@ -31,6 +33,10 @@ struct Stencil {
     const Kernel& kernel;
     double re;          // support (m)
     bool near = false;  // the grid's near list covers re (it is shorter; the same sums)
+    // Select the pairs inside re before visiting them (for_each_neighbour), where a good
+    // share of the list lies beyond re; a support far inside the list's radius (the
+    // collisions') keeps the plain loop, whose branch is then nearly always the same.
+    bool compact = false;
 };
 
 struct AllNeighbours {
@@ -44,12 +50,40 @@ inline void for_each_neighbour(const Stencil& s, int i, Visit&& visit, Use use =
     const double re2 = s.re * s.re;
     const int first = s.near ? s.grid.near_begin(i) : s.grid.begin(i);
     const int last = s.near ? s.grid.near_end(i) : s.grid.end(i);
-    for (int k = first; k < last; ++k) {
-        const int j = nb[k];
-        const double dx = s.x[j] - s.x[i], dz = s.z[j] - s.z[i];
-        const double r2 = dx * dx + dz * dz;
-        if (r2 >= re2 || !use(j)) continue;
-        visit(j, dx, dz, r2);
+    const double xi = s.x[i], zi = s.z[i];
+    if (!s.compact) {
+        for (int k = first; k < last; ++k) {
+            const int j = nb[k];
+            const double dx = s.x[j] - xi, dz = s.z[j] - zi;
+            const double r2 = dx * dx + dz * dz;
+            if (r2 >= re2 || !use(j)) continue;
+            visit(j, dx, dz, r2);
+        }
+        return;
+    }
+    // In chunks: the first pass keeps the pairs inside re without a branch (the count
+    // advances by the comparison), the second visits them. A branch on r < re taken at
+    // random, as it is once the particles leave the lattice, costs a pipeline flush a miss
+    // and serialises the pairs' square roots and divisions (docs/performance.md, session
+    // 11). The same pairs in the same order: the same sums, bit for bit.
+    constexpr int kChunk = 64;
+    int js[kChunk];
+    double r2s[kChunk];
+    for (int k0 = first; k0 < last; k0 += kChunk) {
+        const int k1 = std::min(last, k0 + kChunk);
+        int m = 0;
+        for (int k = k0; k < k1; ++k) {
+            const int j = nb[k];
+            const double dx = s.x[j] - xi, dz = s.z[j] - zi;
+            const double r2 = dx * dx + dz * dz;
+            js[m] = j;
+            r2s[m] = r2;
+            m += r2 < re2;
+        }
+        for (int q = 0; q < m; ++q) {
+            const int j = js[q];
+            if (use(j)) visit(j, s.x[j] - xi, s.z[j] - zi, r2s[q]);
+        }
     }
 }
 

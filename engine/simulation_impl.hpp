@@ -135,7 +135,9 @@ struct Simulation::Impl {
 
     // The near list (built at near_cover + skin) serves every support up to near_cover.
     Stencil stencil(double re) const {
-        return Stencil{P.x, P.z, grid, *kernel, re, near_cover > 0 && re <= near_cover};
+        const bool near = near_cover > 0 && re <= near_cover;
+        const double listed = near ? near_cover + skin : search_radius;
+        return Stencil{P.x, P.z, grid, *kernel, re, near, 2 * re > listed};
     }
     // x / rho of the pair (i, j) in the pressure equation (docs/method.md section 8):
     //   smoothed (Khayyer & Gotoh 2013): x 2 / (rho~_i + rho~_j) on the smoothed densities;
