@@ -94,16 +94,22 @@ void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>
                     const int xx = cx + dx;
                     if (xx < 0 || xx >= nx) continue;
                     const int cell = zz * nx + xx;
+                    // Room for the whole cell, then each candidate written and kept by
+                    // advancing the end over it: no branch on the distance, which a
+                    // disordered flow takes at random (docs/performance.md, session 11).
+                    int size = bounds[nr];
+                    b.runs.resize(size + cell_start_[cell + 1] - cell_start_[cell]);
+                    int* out = b.runs.data();
                     for (int k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
                         const int j = sorted_[k];
-                        if (j == i) continue;
                         const double ddx = x[j] - x[i], ddz = z[j] - z[i];
                         const double d2 = ddx * ddx + ddz * ddz;
                         // 2j + [closer than near_radius]: the order is j's, the flag rides
                         // through the merge.
-                        if (d2 < r2) b.runs.push_back(2 * j + (d2 < near_r2 ? 1 : 0));
+                        out[size] = 2 * j + (d2 < near_r2);
+                        size += (d2 < r2) & (j != i);
                     }
-                    const int size = static_cast<int>(b.runs.size());
+                    b.runs.resize(size);
                     if (size > bounds[nr]) bounds[++nr] = size;  // a non-empty run
                 }
             }
@@ -122,10 +128,17 @@ void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>
                 nr = m;
                 std::swap(b.runs, b.merged);
             }
-            const size_t before = b.near.size();
-            for (const int v : b.runs) {
-                b.list.push_back(v >> 1);
-                if (has_near_ && (v & 1)) b.near.push_back(v >> 1);
+            const size_t list_at = b.list.size(), before = b.near.size();
+            b.list.resize(list_at + b.runs.size());
+            for (size_t q = 0; q < b.runs.size(); ++q) b.list[list_at + q] = b.runs[q] >> 1;
+            if (has_near_) {
+                b.near.resize(before + b.runs.size());
+                size_t kept = before;  // the same branch-free keep as above
+                for (const int v : b.runs) {
+                    b.near[kept] = v >> 1;
+                    kept += v & 1;
+                }
+                b.near.resize(kept);
             }
             offset_[i + 1] = static_cast<int>(b.runs.size());
             if (has_near_) near_offset_[i + 1] = static_cast<int>(b.near.size() - before);
