@@ -16,7 +16,6 @@
 #pragma once
 
 #include <algorithm>
-
 #include <array>
 #include <cmath>
 #include <vector>
@@ -43,7 +42,9 @@ struct AllNeighbours {
     bool operator()(int) const { return true; }
 };
 
-// visit(j, dx, dz, r2) for each listed neighbour j with r_ij < re and use(j).
+// visit(j, dx, dz, r2) for each listed neighbour j with r_ij < re and use(j), in the
+// list's order. visit must not move particles (the distances of a chunk are taken before
+// its visits): every caller accumulates and writes positions in a later loop.
 template <class Visit, class Use = AllNeighbours>
 inline void for_each_neighbour(const Stencil& s, int i, Visit&& visit, Use use = {}) {
     const std::vector<int>& nb = s.near ? s.grid.near_index() : s.grid.index();
