@@ -63,7 +63,7 @@ void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>
     // sort; the buffers are then concatenated in thread order. The lists are the same as
     // a scan and a sort would give (the test against brute force), so every sum over them
     // is too. Nothing is allocated once the buffers have grown.
-    const double r2 = radius * radius, near_r2 = near_radius * near_radius;
+    const double r2 = radius * radius, near_r2 = has_near_ ? near_radius * near_radius : 0.0;
     const int want = std::max(1, threads);
     if (static_cast<int>(team_.size()) < want) team_.resize(want);
     int used = 1;
@@ -128,20 +128,22 @@ void NeighborGrid::build(const std::vector<double>& x, const std::vector<double>
                 nr = m;
                 std::swap(b.runs, b.merged);
             }
+            // One pass over the merged run: every entry into the list, the flagged ones
+            // into the near list (kept branch-free, as above; without a near list the
+            // flags are all 0 and its buffer stays empty).
             const size_t list_at = b.list.size(), before = b.near.size();
             b.list.resize(list_at + b.runs.size());
-            for (size_t q = 0; q < b.runs.size(); ++q) b.list[list_at + q] = b.runs[q] >> 1;
-            if (has_near_) {
-                b.near.resize(before + b.runs.size());
-                size_t kept = before;  // the same branch-free keep as above
-                for (const int v : b.runs) {
-                    b.near[kept] = v >> 1;
-                    kept += v & 1;
-                }
-                b.near.resize(kept);
+            b.near.resize(before + b.runs.size());
+            size_t kept = before;
+            for (size_t q = 0; q < b.runs.size(); ++q) {
+                const int v = b.runs[q];
+                b.list[list_at + q] = v >> 1;
+                b.near[kept] = v >> 1;
+                kept += v & 1;
             }
+            b.near.resize(kept);
             offset_[i + 1] = static_cast<int>(b.runs.size());
-            if (has_near_) near_offset_[i + 1] = static_cast<int>(b.near.size() - before);
+            if (has_near_) near_offset_[i + 1] = static_cast<int>(kept - before);
         }
     }
     for (int i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
