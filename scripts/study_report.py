@@ -7,8 +7,9 @@ prints the tables of docs/study.md (Markdown). Standard library only.
 1. The study's Table 3 at its own resolution (preset dam-break-paper: l0 = 16 mm,
    re = 1.6 l0, water and air, to 4 s), once with the paper's fixed dt = 3 ms, once
    with the Courant-limited step, once with the paper's dt at the usual radii, once with
-   the paper-faithful pressure update (Jacobi sweeps) and once with the engine's default
-   scheme instead of the preset's (smoothed interface, air-only shifting).
+   the paper-faithful pressure update (Jacobi sweeps), once with the engine's default
+   scheme instead of the preset's (smoothed interface, air-only shifting), and with the
+   density source's relaxation factor at 0.02, 0.01 and 0.005 instead of 0.2.
 2. The three closures on the two-phase dam break at L/20 (preset dam-break-air) to 1 s,
    each at C = 0.19, 0.2 and 0.21: how long each stays stable, the free-surface particle
    count over time (the study's Fig. 3), the front against Martin & Moyce and against the
@@ -56,6 +57,35 @@ def cell(runs):
     return text(lo) if text(lo) == text(hi) else "%s to %s" % (text(lo), text(hi))
 
 
+def still_water(out, reuse):
+    """What a smaller relaxation costs: still water (preset hydrostatic, one phase, 0.1 m
+    deep) at the paper's set-up (l0 = 16 mm, re = 1.6 l0, dt = 3 ms, the density source,
+    the preset dam-break-paper's interface, gradient and shifting), to 4 s."""
+    print("### Still water at the study's set-up, by mps.relaxation\n")
+    print("| mps.relaxation | top of the water at t = 0 (m) | lowest over 4 s (m) | mean over 2-4 s"
+          " (change) | kinetic energy, mean over 2-4 s (J/m) |")
+    print("|---|---|---|---|---|")
+    for relax in ["0.2", "0.02", "0.01", "0.005"]:
+        d = os.path.join(out, "still-water-relaxation-" + relax)
+        if not (reuse and os.path.exists(os.path.join(d, "stats.csv"))):
+            sets = ["particle_spacing=0.016", "mps.radius_number_density=1.6",
+                    "mps.radius_gradient=1.6", "mps.radius_laplacian=1.6",
+                    "mps.relaxation=" + relax, "mps.pressure_source=density", "time.dt=0.003",
+                    "mps.gradient=standard", "mps.surface_pressure=zero",
+                    "mps.interface=harmonic", "mps.shifting=all", "time.end=4", "threads=1",
+                    "output.frame_interval=0"]
+            subprocess.run([MPS_RUN, "hydrostatic", "--out", d] + sum((["--set", x] for x in sets), []),
+                           check=True, stdout=subprocess.DEVNULL)
+        rows = list(csv.DictReader(open(os.path.join(d, "stats.csv"))))
+        h = [float(r["column_height"]) for r in rows]
+        late = [r for r in rows if float(r["t"]) >= 2.0]
+        mean_h = sum(float(r["column_height"]) for r in late) / len(late)
+        mean_ke = sum(float(r["kinetic_energy"]) for r in late) / len(late)
+        print("| %s | %.4f | %.4f | %.4f (%+.1f %%) | %.2e |" % (
+            relax, h[0], min(h), mean_h, 100 * (mean_h / h[0] - 1), mean_ke))
+    print()
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=os.path.join(ROOT, "out", "study"))
@@ -78,6 +108,11 @@ def main():
             ("fixed dt = 2.9 / 3 / 3.1 ms, the engine's default scheme (smoothed interface, "
              "shifting of the air only)", "fixed-default-scheme",
              ["mps.interface=smoothed", "mps.shifting=air"], fixed)]
+    # The density source's relaxation factor (the preset's 0.2) is what decides the
+    # set-up's stability (docs/study.md, session 12): the same matrix at smaller ones.
+    for relax in ["0.02", "0.01", "0.005"]:
+        runs.append(("fixed dt = 2.9 / 3 / 3.1 ms, mps.relaxation = %s (the preset's 0.2)"
+                     % relax, "fixed-relaxation-" + relax, ["mps.relaxation=" + relax], fixed))
     for title, name, sets, vary in runs:
         table, wall, count = study(os.path.join(args.out, name), sets, vary, args.reuse)
         print("### Stable duration (s), %s\n" % title)
@@ -89,7 +124,13 @@ def main():
             print("| %s | %s | %s | %s | %s | %s | %s |" % (
                 k, cell(table[(k, "none")]), p["inviscid"], cell(table[(k, "constant")]),
                 p["constant"], cell(table[(k, "mixing-length")]), p["mixing_length"]))
-        print("\nWall time of the %d runs: %.1f s. Reasons:\n" % (count, wall))
+        every = [r for v in table.values() for r in v]
+        fronts = [float(r["front_error"]) for r in every if r["front_error"]]
+        print("\nWall time of the %d runs: %.1f s; stable to 4 s: %d; the front's mean |error| "
+              "against Martin & Moyce over the runs %.1f %% (%.1f-%.1f). Reasons:\n" % (
+                  count, wall, sum(r["stable"] == "true" for r in every),
+                  100 * sum(fronts) / max(1, len(fronts)), 100 * min(fronts, default=0),
+                  100 * max(fronts, default=0)))
         reasons = {}
         for (k, c), runs_kc in sorted(table.items()):
             for r in runs_kc:
@@ -103,6 +144,7 @@ def main():
         for key, who in reasons.items():
             print("- %s: %s" % (key, ", ".join(who)))
         print()
+    still_water(args.out, args.reuse)
     print("### Closures on the two-phase dam break at L/20 (dam-break-air), to 1 s\n")
     # Each closure at C = 0.19, 0.2 (the preset's) and 0.21.
     variants = ["0.19", "0.2", "0.21"]
