@@ -16,6 +16,7 @@
 #include "engine/pressure/pressure_solver.hpp"
 #include "engine/pressure/yield_barrier.hpp"
 #include "engine/simulation.hpp"
+#include "jobs/presets.hpp"
 #include "tests/engine_helpers.hpp"
 
 using namespace mps;
@@ -455,4 +456,33 @@ TEST_CASE("the default stabilisers keep the two-phase dam break alive where the 
     // with CoarseLdl's (the same preconditioner to rounding, session 7); that it fails
     // after the start-up, in the moving flow, is what holds.
     CHECK(without.stable_until > 0.1);
+}
+
+TEST_CASE("a smaller relaxation of the density source keeps the study's set-up alive",
+          "[options][two-phase]") {
+    // dam-break-paper (l0 = 16 mm, re = 1.6 l0, dt = 3 ms, water and air), KF4 with the
+    // mixing length, to 1 s. With the preset's mps.relaxation = 0.2 KF3-KF6 fail within
+    // 0.09 s in every run measured (air at the column's foot flung at 11-38 m/s); with
+    // 0.005 all 18 mixing-length runs of the Table 3 matrix last past 4 s (docs/study.md,
+    // session 12), at the price of a softer pressure.
+    Settings s = mps::jobs::find_preset("dam-break-paper")->settings;
+    s.mps.kernel = "KF4";
+    s.turbulence.model = TurbulenceModel::MixingLength;
+    s.time.end = 1.0;
+    s.output.frame_interval = 0;
+    auto run = [](const Settings& settings) {
+        auto sim = make(settings);
+        while (sim->step()) {}
+        return sim->stability();
+    };
+    const Stability stiff = run(s);
+    INFO("relaxation 0.2: stable " << stiff.stable << " until " << stiff.stable_until << " '"
+                                   << stiff.reason << "'");
+    CHECK_FALSE(stiff.stable);
+    CHECK(stiff.stable_until < 0.2);
+    s.mps.relaxation = 0.005;
+    const Stability soft = run(s);
+    INFO("relaxation 0.005: stable " << soft.stable << " until " << soft.stable_until << " '"
+                                     << soft.reason << "'");
+    CHECK(soft.stable);
 }
