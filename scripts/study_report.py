@@ -113,6 +113,9 @@ def main():
     for relax in ["0.02", "0.01", "0.005"]:
         runs.append(("fixed dt = 2.9 / 3 / 3.1 ms, mps.relaxation = %s (the preset's 0.2)"
                      % relax, "fixed-relaxation-" + relax, ["mps.relaxation=" + relax], fixed))
+    runs.append(("fixed dt = 2.9 / 3 / 3.1 ms, the paper-faithful pressure update with "
+                 "mps.relaxation = 0.005", "fixed-jacobi-relaxation-0.005",
+                 ["solver.kind=jacobi-sweeps", "mps.relaxation=0.005"], fixed))
     for title, name, sets, vary in runs:
         table, wall, count = study(os.path.join(args.out, name), sets, vary, args.reuse)
         print("### Stable duration (s), %s\n" % title)
