@@ -116,6 +116,8 @@ def main():
     runs.append(("fixed dt = 2.9 / 3 / 3.1 ms, the paper-faithful pressure update with "
                  "mps.relaxation = 0.005", "fixed-jacobi-relaxation-0.005",
                  ["solver.kind=jacobi-sweeps", "mps.relaxation=0.005"], fixed))
+    runs.append(("Courant-limited dt, C = 0.18 / 0.2 / 0.22, mps.relaxation = 0.005",
+                 "courant-relaxation-0.005", ["time.dt=null", "mps.relaxation=0.005"], courant))
     for title, name, sets, vary in runs:
         table, wall, count = study(os.path.join(args.out, name), sets, vary, args.reuse)
         print("### Stable duration (s), %s\n" % title)
