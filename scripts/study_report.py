@@ -59,30 +59,34 @@ def cell(runs):
 
 def still_water(out, reuse):
     """What a smaller relaxation costs: still water (preset hydrostatic, one phase, 0.1 m
-    deep) at the paper's set-up (l0 = 16 mm, re = 1.6 l0, dt = 3 ms, the density source,
-    the preset dam-break-paper's interface, gradient and shifting), to 4 s."""
+    deep) at the paper's set-up (l0 = 16 mm, re = 1.6 l0, the density source, the preset
+    dam-break-paper's interface, gradient and shifting), to 4 s, with the paper's fixed
+    dt = 3 ms and with the Courant-limited step."""
     print("### Still water at the study's set-up, by mps.relaxation\n")
-    print("| mps.relaxation | top of the water at t = 0 (m) | lowest over 4 s (m) | mean over 2-4 s"
-          " (change) | kinetic energy, mean over 2-4 s (J/m) |")
-    print("|---|---|---|---|---|")
-    for relax in ["0.2", "0.02", "0.01", "0.005"]:
-        d = os.path.join(out, "still-water-relaxation-" + relax)
-        if not (reuse and os.path.exists(os.path.join(d, "stats.csv"))):
-            sets = ["particle_spacing=0.016", "mps.radius_number_density=1.6",
-                    "mps.radius_gradient=1.6", "mps.radius_laplacian=1.6",
-                    "mps.relaxation=" + relax, "mps.pressure_source=density", "time.dt=0.003",
-                    "mps.gradient=standard", "mps.surface_pressure=zero",
-                    "mps.interface=harmonic", "mps.shifting=all", "time.end=4", "threads=1",
-                    "output.frame_interval=0"]
-            subprocess.run([MPS_RUN, "hydrostatic", "--out", d] + sum((["--set", x] for x in sets), []),
-                           check=True, stdout=subprocess.DEVNULL)
-        rows = list(csv.DictReader(open(os.path.join(d, "stats.csv"))))
-        h = [float(r["column_height"]) for r in rows]
-        late = [r for r in rows if float(r["t"]) >= 2.0]
-        mean_h = sum(float(r["column_height"]) for r in late) / len(late)
-        mean_ke = sum(float(r["kinetic_energy"]) for r in late) / len(late)
-        print("| %s | %.4f | %.4f | %.4f (%+.1f %%) | %.2e |" % (
-            relax, h[0], min(h), mean_h, 100 * (mean_h / h[0] - 1), mean_ke))
+    print("| mps.relaxation | step | top of the water at t = 0 (m) | lowest over 4 s (m) |"
+          " mean over 2-4 s (change) | kinetic energy, mean over 2-4 s (J/m) |")
+    print("|---|---|---|---|---|---|")
+    for step, dt in [("dt = 3 ms", "0.003"), ("Courant", "null")]:
+        for relax in ["0.2", "0.02", "0.01", "0.005"]:
+            d = os.path.join(out, "still-water-relaxation-%s%s" % (
+                relax, "" if dt == "0.003" else "-courant"))
+            if not (reuse and os.path.exists(os.path.join(d, "stats.csv"))):
+                sets = ["particle_spacing=0.016", "mps.radius_number_density=1.6",
+                        "mps.radius_gradient=1.6", "mps.radius_laplacian=1.6",
+                        "mps.relaxation=" + relax, "mps.pressure_source=density",
+                        "time.dt=" + dt, "mps.gradient=standard", "mps.surface_pressure=zero",
+                        "mps.interface=harmonic", "mps.shifting=all", "time.end=4",
+                        "threads=1", "output.frame_interval=0"]
+                subprocess.run([MPS_RUN, "hydrostatic", "--out", d] +
+                               sum((["--set", x] for x in sets), []),
+                               check=True, stdout=subprocess.DEVNULL)
+            rows = list(csv.DictReader(open(os.path.join(d, "stats.csv"))))
+            h = [float(r["column_height"]) for r in rows]
+            late = [r for r in rows if float(r["t"]) >= 2.0]
+            mean_h = sum(float(r["column_height"]) for r in late) / len(late)
+            mean_ke = sum(float(r["kinetic_energy"]) for r in late) / len(late)
+            print("| %s | %s | %.4f | %.4f | %.4f (%+.1f %%) | %.2e |" % (
+                relax, step, h[0], min(h), mean_h, 100 * (mean_h / h[0] - 1), mean_ke))
     print()
 
 
@@ -116,8 +120,10 @@ def main():
     runs.append(("fixed dt = 2.9 / 3 / 3.1 ms, the paper-faithful pressure update with "
                  "mps.relaxation = 0.005", "fixed-jacobi-relaxation-0.005",
                  ["solver.kind=jacobi-sweeps", "mps.relaxation=0.005"], fixed))
-    runs.append(("Courant-limited dt, C = 0.18 / 0.2 / 0.22, mps.relaxation = 0.005",
-                 "courant-relaxation-0.005", ["time.dt=null", "mps.relaxation=0.005"], courant))
+    for relax in ["0.02", "0.01", "0.005"]:
+        runs.append(("Courant-limited dt, C = 0.18 / 0.2 / 0.22, mps.relaxation = %s" % relax,
+                     "courant-relaxation-" + relax, ["time.dt=null", "mps.relaxation=" + relax],
+                     courant))
     for title, name, sets, vary in runs:
         table, wall, count = study(os.path.join(args.out, name), sets, vary, args.reuse)
         print("### Stable duration (s), %s\n" % title)
