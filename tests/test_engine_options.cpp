@@ -486,3 +486,34 @@ TEST_CASE("a smaller relaxation of the density source keeps the study's set-up a
                                      << soft.reason << "'");
     CHECK(soft.stable);
 }
+
+TEST_CASE("with the Courant step and relaxation 0.01 the closure decides the study's stability",
+          "[options][two-phase]") {
+    // dam-break-paper with the Courant-limited step (C = 0.2) and mps.relaxation = 0.01,
+    // KF3: the mixing length lives (every kernel, every nudged step, past 4 s) and the
+    // inviscid run fails (every kernel and step within 0.98 s; KF3 0.30-0.53 s), the
+    // study's headline (docs/study.md, session 12). To 1.2 s here.
+    Settings s = mps::jobs::find_preset("dam-break-paper")->settings;
+    s.mps.kernel = "KF3";
+    s.mps.relaxation = 0.01;
+    s.time.dt.reset();
+    s.time.courant = 0.2;
+    s.time.end = 1.2;
+    s.output.frame_interval = 0;
+    auto run = [](const Settings& settings) {
+        auto sim = make(settings);
+        while (sim->step()) {}
+        return sim->stability();
+    };
+    s.turbulence.model = TurbulenceModel::MixingLength;
+    const Stability mixing = run(s);
+    INFO("mixing length: stable " << mixing.stable << " until " << mixing.stable_until << " '"
+                                  << mixing.reason << "'");
+    CHECK(mixing.stable);
+    s.turbulence.model = TurbulenceModel::None;
+    const Stability inviscid = run(s);
+    INFO("inviscid: stable " << inviscid.stable << " until " << inviscid.stable_until << " '"
+                             << inviscid.reason << "'");
+    CHECK_FALSE(inviscid.stable);
+    CHECK(inviscid.stable_until > 0.1);  // in the moving flow, not at the start
+}
