@@ -9,7 +9,9 @@ prints the tables of docs/study.md (Markdown). Standard library only.
    with the Courant-limited step, once with the paper's dt at the usual radii, once with
    the paper-faithful pressure update (Jacobi sweeps), once with the engine's default
    scheme instead of the preset's (smoothed interface, air-only shifting), and with the
-   density source's relaxation factor at 0.02, 0.01 and 0.005 instead of 0.2.
+   density source's relaxation factor at 0.02, 0.01 and 0.005 instead of 0.2 (with the
+   fixed and the Courant-limited step), and still water at the set-up for each
+   relaxation: what a softer pressure costs.
 2. The three closures on the two-phase dam break at L/20 (preset dam-break-air) to 1 s,
    each at C = 0.19, 0.2 and 0.21: how long each stays stable, the free-surface particle
    count over time (the study's Fig. 3), the front against Martin & Moyce and against the
