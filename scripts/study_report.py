@@ -82,11 +82,11 @@ def still_water(out, reuse):
                 subprocess.run([MPS_RUN, "hydrostatic", "--out", d] +
                                sum((["--set", x] for x in sets), []),
                                check=True, stdout=subprocess.DEVNULL)
-            rows = list(csv.DictReader(open(os.path.join(d, "stats.csv"))))
-            h = [float(r["column_height"]) for r in rows]
-            late = [r for r in rows if float(r["t"]) >= 2.0]
-            mean_h = sum(float(r["column_height"]) for r in late) / len(late)
-            mean_ke = sum(float(r["kinetic_energy"]) for r in late) / len(late)
+            rows = load_stats(d)
+            h = [r["column_height"] for r in rows]
+            late = [r for r in rows if r["t"] >= 2.0]
+            mean_h = sum(r["column_height"] for r in late) / len(late)
+            mean_ke = sum(r["kinetic_energy"] for r in late) / len(late)
             print("| %s | %s | %.4f | %.4f | %.4f (%+.1f %%) | %.2e |" % (
                 relax, step, h[0], min(h), mean_h, 100 * (mean_h / h[0] - 1), mean_ke))
     print()

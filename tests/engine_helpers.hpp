@@ -1,10 +1,11 @@
 // tests/engine_helpers.hpp: what the engine's test files share (tests only): error
 // descriptions, bitwise comparison of statistics rows, the dam break at a coarse
-// spacing, and running a simulation while collecting its rows.
+// spacing, and running a simulation while collecting its rows or to its stability.
 #pragma once
 
 #include <cstring>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -68,6 +69,20 @@ inline std::unique_ptr<Simulation> make(const Settings& s) {
     REQUIRE(sim);
     REQUIRE(errors.empty());
     return sim;
+}
+
+// Runs a simulation of s to its end (or its instability) and returns its stability.
+inline Stability run_stability(const Settings& s) {
+    auto sim = make(s);
+    while (sim->step()) {}
+    return sim->stability();
+}
+
+// "stable 0 until 0.048 'mechanical energy ...'", for INFO().
+inline std::string describe(const Stability& st) {
+    std::ostringstream out;
+    out << "stable " << st.stable << " until " << st.stable_until << " '" << st.reason << "'";
+    return out.str();
 }
 
 // Runs to the end; a stats row at t = 0, then at the first step at or past every multiple

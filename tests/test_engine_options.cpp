@@ -437,20 +437,13 @@ TEST_CASE("the default stabilisers keep the two-phase dam break alive where the 
     s.phases = PhaseSet::WaterAir;
     s.mps.kernel = "KF4";
     s.turbulence.model = TurbulenceModel::None;
-    auto run = [](const Settings& settings) {
-        auto sim = make(settings);
-        while (sim->step()) {}
-        return sim->stability();
-    };
-    const Stability with = run(s);
-    INFO("defaults: stable " << with.stable << " until " << with.stable_until << " '" << with.reason
-                             << "'");
+    const Stability with = run_stability(s);
+    INFO("defaults: " << describe(with));
     CHECK(with.stable);
     s.mps.anti_clustering = AntiClustering::None;
     s.mps.shifting = Shifting::None;
-    const Stability without = run(s);
-    INFO("no stabilisers: stable " << without.stable << " until " << without.stable_until << " '"
-                                   << without.reason << "'");
+    const Stability without = run_stability(s);
+    INFO("no stabilisers: " << describe(without));
     CHECK_FALSE(without.stable);
     // When it fails is decided by round-off: 0.97 s with Eigen's coarse factor, 0.27 s
     // with CoarseLdl's (the same preconditioner to rounding, session 7); that it fails
@@ -470,20 +463,13 @@ TEST_CASE("a smaller relaxation of the density source keeps the study's set-up a
     s.turbulence.model = TurbulenceModel::MixingLength;
     s.time.end = 1.0;
     s.output.frame_interval = 0;
-    auto run = [](const Settings& settings) {
-        auto sim = make(settings);
-        while (sim->step()) {}
-        return sim->stability();
-    };
-    const Stability stiff = run(s);
-    INFO("relaxation 0.2: stable " << stiff.stable << " until " << stiff.stable_until << " '"
-                                   << stiff.reason << "'");
+    const Stability stiff = run_stability(s);
+    INFO("relaxation 0.2: " << describe(stiff));
     CHECK_FALSE(stiff.stable);
     CHECK(stiff.stable_until < 0.2);
     s.mps.relaxation = 0.005;
-    const Stability soft = run(s);
-    INFO("relaxation 0.005: stable " << soft.stable << " until " << soft.stable_until << " '"
-                                     << soft.reason << "'");
+    const Stability soft = run_stability(s);
+    INFO("relaxation 0.005: " << describe(soft));
     CHECK(soft.stable);
 }
 
@@ -500,20 +486,13 @@ TEST_CASE("with the Courant step and relaxation 0.01 the closure decides the stu
     s.time.courant = 0.2;
     s.time.end = 1.2;
     s.output.frame_interval = 0;
-    auto run = [](const Settings& settings) {
-        auto sim = make(settings);
-        while (sim->step()) {}
-        return sim->stability();
-    };
     s.turbulence.model = TurbulenceModel::MixingLength;
-    const Stability mixing = run(s);
-    INFO("mixing length: stable " << mixing.stable << " until " << mixing.stable_until << " '"
-                                  << mixing.reason << "'");
+    const Stability mixing = run_stability(s);
+    INFO("mixing length: " << describe(mixing));
     CHECK(mixing.stable);
     s.turbulence.model = TurbulenceModel::None;
-    const Stability inviscid = run(s);
-    INFO("inviscid: stable " << inviscid.stable << " until " << inviscid.stable_until << " '"
-                             << inviscid.reason << "'");
+    const Stability inviscid = run_stability(s);
+    INFO("inviscid: " << describe(inviscid));
     CHECK_FALSE(inviscid.stable);
     CHECK(inviscid.stable_until > 0.1);  // in the moving flow, not at the start
 }
