@@ -41,6 +41,10 @@ enum class Shifting { None, Air, All };
 // The viscous term's time integration: explicit sub-steps (the study's), backward Euler,
 // or auto: implicit under an eddy-viscosity closure, explicit otherwise.
 enum class ViscousScheme { Auto, Explicit, Implicit };
+// The viscosity of a water-air pair: the harmonic mean of the dynamic viscosities, each
+// side accelerated by it over its own density (equal and opposite forces), or the harmonic
+// mean of the kinematic ones on both sides (before session 19; docs/method.md section 6).
+enum class InterfaceViscosity { Dynamic, Kinematic };
 
 struct GeometrySettings {
     double column_width = 0.146;   // geometry.column_width: water column width L (m)
@@ -55,6 +59,8 @@ struct FluidSettings {
     double air_density = 1.2;         // fluid.air_density (kg/m^3)
     double air_viscosity = 1.5e-5;    // fluid.air_viscosity: kinematic (m^2/s)
     double gravity = 9.81;            // fluid.gravity: acceleration, pointing down (m/s^2)
+    // fluid.interface_viscosity: the viscosity of a water-air pair
+    InterfaceViscosity interface_viscosity = InterfaceViscosity::Dynamic;
 };
 
 struct TurbulenceSettings {

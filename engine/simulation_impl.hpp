@@ -114,6 +114,7 @@ struct Simulation::Impl {
     // time.viscous_scheme = implicit: the viscous system, its rows and its solver.
     bool implicit_viscous = false;  // resolved from time.viscous_scheme in init()
     std::vector<int> viscous_row;
+    std::vector<double> vscale;  // sqrt(rho_i / rho_water): the implicit rows' symmetric scaling
     CsrMatrix Av;
     std::vector<double> bv, xv;
     std::vector<double> bw, xw;
@@ -185,13 +186,22 @@ struct Simulation::Impl {
     // at the positions of the last number_density(), whose marks in w_n it may use.
     void size_rows(const std::vector<int>& row_of, int m, CsrMatrix& M,
                    bool at_number_density) const;
-    // nu_ij of the velocity Laplacian (docs/method.md section 6), nui = nu_i + nu_t,i.
+    // nu_ij of the velocity Laplacian as it acts on i (docs/method.md section 6), nui =
+    // nu_i + nu_t,i: the arithmetic mean within a phase; across a water-air pair (by
+    // fluid.interface_viscosity) mu_ij / rho_i, mu_ij the harmonic mean of the dynamic
+    // viscosities rho (nu + nu_t), so that m_i a_i = -m_j a_j, or the harmonic mean of
+    // the kinematic ones on both sides (its force on the water ~50 times too large).
     double nu_pair(int i, int j, double nui) const {
         if (!is_fluid(P.kind[j])) return nui;  // a wall at rest takes i's own value
         const double nuj = P.nu[j] + P.nu_t[j];
-        return P.kind[j] == P.kind[i] ? 0.5 * (nui + nuj)
-                                      : (nui + nuj > 0 ? 2 * nui * nuj / (nui + nuj) : 0);
+        if (P.kind[j] == P.kind[i]) return 0.5 * (nui + nuj);
+        if (dynamic_interface_viscosity) {
+            const double mi = P.rho[i] * nui, mj = P.rho[j] * nuj;
+            return mi + mj > 0 ? 2 * mi * mj / (mi + mj) / P.rho[i] : 0;
+        }
+        return nui + nuj > 0 ? 2 * nui * nuj / (nui + nuj) : 0;
     }
+    bool dynamic_interface_viscosity = true;  // fluid.interface_viscosity (init)
     void collide(double dt);
     void number_density();
     void assemble(double dt);

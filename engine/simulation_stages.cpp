@@ -137,14 +137,23 @@ void Simulation::Impl::predict(double dt) {
 //     u_i - h sum_j nu_ij (u_j - u_i) w_ij = u_i^n,     h = dt 2d / (lambda n0),
 // the same pairwise viscosity and Laplacian as the explicit form; a wall or dummy
 // neighbour (at rest, u_j = 0) adds h nu_i w_ij to the diagonal. One row per active fluid
-// particle; the matrix is symmetric (nu_ij and w_ij are) and diagonally dominant, so
+// particle. Across a water-air pair nu_ij = mu_ij / rho_i differs from nu_ji (nu_pair()):
+// air row i is then scaled by s_i = sqrt(rho_i / rho_water) and solved for s_i u_i, which
+// makes the off-diagonal h mu_ij w_ij / (rho_water s_i s_j) symmetric (water: s = 1,
+// the rows as they were). The matrix is symmetric and diagonally dominant, so
 // Jacobi-CG warm-started from u^n solves it for u and for w in a few iterations, and the
 // step needs no viscous limit (docs/method.md section 6). False if a solve failed.
 bool Simulation::Impl::implicit_viscosity(double dt) {
     const int n = static_cast<int>(P.size());
     viscous_row.resize(n);
     int m = 0;
-    for (int i = 0; i < n; ++i) viscous_row[i] = is_fluid(P.kind[i]) && active[i] ? m++ : -1;
+    vscale.resize(n);
+    for (int i = 0; i < n; ++i) {
+        viscous_row[i] = is_fluid(P.kind[i]) && active[i] ? m++ : -1;
+        vscale[i] = P.kind[i] == Kind::Water || !dynamic_interface_viscosity
+                        ? 1.0
+                        : std::sqrt(P.rho[i] / s.fluid.water_density);
+    }
     const std::vector<int>& nb = grid.index();
     const double re2 = re_l * re_l;
     size_rows(viscous_row, m, Av, false);  // at r^n, before number_density()
@@ -170,7 +179,7 @@ bool Simulation::Impl::implicit_viscosity(double dt) {
             sum += a;
             if (viscous_row[j] >= 0) {
                 Av.col[slot] = viscous_row[j];
-                Av.val[slot] = -a;
+                Av.val[slot] = P.kind[j] == P.kind[i] ? -a : -a * vscale[i] / vscale[j];
                 ++slot;
             }
         }
@@ -183,8 +192,8 @@ bool Simulation::Impl::implicit_viscosity(double dt) {
     for (int i = 0; i < n; ++i) {
         const int row = viscous_row[i];
         if (row < 0) continue;
-        bv[row] = xv[row] = P.u[i];
-        bw[row] = xw[row] = P.w[i];
+        bv[row] = xv[row] = P.u[i] * vscale[i];
+        bw[row] = xw[row] = P.w[i] * vscale[i];
     }
     const SolveReport r = viscous_solver->solve(Av, {&bv, &bw}, {&xv, &xw});
     viscous_iterations += r.iterations;
@@ -192,8 +201,8 @@ bool Simulation::Impl::implicit_viscosity(double dt) {
     for (int i = 0; i < n; ++i) {
         const int row = viscous_row[i];
         if (row < 0) continue;
-        u_star[i] = xv[row];
-        w_star[i] = xw[row];
+        u_star[i] = xv[row] / vscale[i];
+        w_star[i] = xw[row] / vscale[i];
     }
     return true;
 }

@@ -180,6 +180,10 @@ constexpr std::array<Name<WallDensity>, 2> kWallDensities{{
     {WallDensity::Water, "water"},
     {WallDensity::Fluid, "fluid"},
 }};
+constexpr std::array<Name<InterfaceViscosity>, 2> kInterfaceViscosities{{
+    {InterfaceViscosity::Dynamic, "dynamic"},
+    {InterfaceViscosity::Kinematic, "kinematic"},
+}};
 constexpr std::array<Name<PressureSource>, 2> kPressureSources{{
     {PressureSource::Density, "density"},
     {PressureSource::Mixed, "mixed"},
@@ -227,6 +231,7 @@ static_assert(complete(kTurbulenceModels, TurbulenceModel::Smagorinsky));
 static_assert(complete(kSolverKinds, SolverKind::JacobiSweeps));
 static_assert(complete(kInterfaceModels, InterfaceModel::Harmonic));
 static_assert(complete(kWallDensities, WallDensity::Fluid));
+static_assert(complete(kInterfaceViscosities, InterfaceViscosity::Kinematic));
 static_assert(complete(kPressureSources, PressureSource::Mixed));
 static_assert(complete(kGradientModels, GradientModel::Corrected));
 static_assert(complete(kLaplacianModels, LaplacianModel::HigherOrder));
@@ -505,6 +510,8 @@ const std::vector<Field>& fields() {
         number("fluid.water_viscosity", MEMBER(fluid.water_viscosity)),
         number("fluid.air_density", MEMBER(fluid.air_density)),
         number("fluid.air_viscosity", MEMBER(fluid.air_viscosity)),
+        enumeration("fluid.interface_viscosity", kInterfaceViscosities,
+                    MEMBER(fluid.interface_viscosity)),
         number("fluid.gravity", MEMBER(fluid.gravity)),
 
         enumeration("turbulence.model", kTurbulenceModels, MEMBER(turbulence.model)),

@@ -6,7 +6,11 @@ six kernels x three closures x three nudged Courant numbers (C = 0.19 / 0.2 / 0.
 how many of the 54 stayed stable, as Markdown. Standard library only.
 
   scripts/stability_campaign.py [--out DIR] [--reuse] [--end 4] [--jobs 2]
+                                [--closures none,constant,mixing-length]
                                 [--set key=value ...]    (the scheme under test)
+
+--closures runs a subset (a change that leaves the inviscid runs bit for bit, such as
+the viscous term's, needs only the viscous cells rerun).
 
 The runs go through `build/bin/mps-run study` (one thread a run, --jobs at a time).
 Run it alone on the machine if the wall times matter.
@@ -30,14 +34,18 @@ def main():
     ap.add_argument("--jobs", default="2")
     ap.add_argument("--base", default="dam-break-air")
     ap.add_argument("--courant", default=",".join(COURANT))
+    ap.add_argument("--closures", default=",".join(CLOSURES))
     ap.add_argument("--set", action="append", default=[])
     a = ap.parse_args()
+    closures = a.closures.split(",")
+    if not closures or any(c not in CLOSURES for c in closures):
+        ap.error("--closures: a comma-separated subset of " + ",".join(CLOSURES))
     study_csv = os.path.join(a.out, "study.csv")
     if not (a.reuse and os.path.exists(study_csv)):
         t0 = time.time()
         cmd = [MPS_RUN, "study", "--base", a.base,
                "--vary", "kernel=" + ",".join(KERNELS),
-               "--vary", "turbulence.model=" + ",".join(CLOSURES),
+               "--vary", "turbulence.model=" + ",".join(closures),
                "--vary", "time.courant=" + a.courant,
                "--set", "time.end=" + a.end, "--set", "threads=1",
                "--set", "output.frame_interval=0.5",
@@ -56,11 +64,11 @@ def main():
     text = lambda v: (">%g" % end) if v >= end else "%.2f" % v
     print("scheme: %s" % (" ".join(a.set) or "(defaults)"))
     print()
-    print("| kernel | " + " | ".join(CLOSURES) + " |")
-    print("|---|" + "---|" * len(CLOSURES))
+    print("| kernel | " + " | ".join(closures) + " |")
+    print("|---|" + "---|" * len(closures))
     for k in KERNELS:
         out = []
-        for c in CLOSURES:
+        for c in closures:
             runs = sorted(cells.get((k, c), []))
             out.append(" / ".join(text(v) for _, v in runs) if runs else "-")
         print("| %s | %s |" % (k, " | ".join(out)))

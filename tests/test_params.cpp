@@ -43,8 +43,8 @@ bool same_settings(const Settings& a, const Settings& b) {
            ga.tank_length == gb.tank_length && ga.tank_height == gb.tank_height &&
            fa.water_density == fb.water_density && fa.water_viscosity == fb.water_viscosity &&
            fa.air_density == fb.air_density && fa.air_viscosity == fb.air_viscosity &&
-           fa.gravity == fb.gravity && ta.model == tb.model &&
-           ta.eddy_viscosity == tb.eddy_viscosity && ta.kappa == tb.kappa &&
+           fa.gravity == fb.gravity && fa.interface_viscosity == fb.interface_viscosity &&
+           ta.model == tb.model && ta.eddy_viscosity == tb.eddy_viscosity && ta.kappa == tb.kappa &&
            ta.smagorinsky_cs == tb.smagorinsky_cs &&
            a.surface_tension.sigma == b.surface_tension.sigma && ma.kernel == mb.kernel &&
            ma.radius_number_density == mb.radius_number_density &&
@@ -421,6 +421,7 @@ TEST_CASE("every enumeration value reads and writes back", "[params]") {
         {"solver.kind", {"cg", "cholmod", "jacobi-sweeps"}},
         {"mps.interface", {"smoothed", "harmonic"}},
         {"mps.wall_density", {"water", "fluid"}},
+        {"fluid.interface_viscosity", {"dynamic", "kinematic"}},
         {"mps.pressure_source", {"density", "mixed"}},
         {"mps.gradient", {"standard", "corrected"}},
         {"mps.laplacian", {"standard", "higher-order"}},
@@ -583,7 +584,7 @@ TEST_CASE("settings_to_json writes every key, nested, dt null when absent", "[pa
     CHECK(contains(text, "\"kernel\":\"KF1\""));
     CHECK(contains(text, "\"gauges\":[0.08,0.2,0.32,0.44]"));
     CHECK(text.rfind("{\"scenario\":\"dam-break\",\"particle_spacing\":0.0073,", 0) == 0);
-    CHECK(param_keys().size() == 59);
+    CHECK(param_keys().size() == 60);
 }
 
 TEST_CASE("mps-run --set overrides", "[params][cli]") {

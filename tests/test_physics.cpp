@@ -483,3 +483,48 @@ TEST_CASE("mps-run study runs every combination and writes one row each", "[stud
         folders += e.is_directory() && fs::exists(e.path() / "result.json");
     CHECK(folders == 4);
 }
+
+TEST_CASE(
+    "across a water-air interface the viscous forces are equal and opposite: the two layers' "
+    "momentum is conserved",
+    "[turbulence][two-phase]") {
+    // A free block (no walls, gravity off): water below at u = 0.1 m/s under an eddy
+    // viscosity, air at rest above. One step: what the water loses in x-momentum
+    // (sum rho u, per unit volume of a particle) the air gains, with the dynamic
+    // viscosities' harmonic mean (fluid.interface_viscosity = "dynamic"), explicit or
+    // implicit. The kinematic mean (before session 19) applies the same nu_ij to both
+    // sides, so the air gains rho_air / rho_water of what the water loses. Measured:
+    // 1.00000 / 1.00008 (explicit / implicit), kinematic 0.00120.
+    for (auto iv : {InterfaceViscosity::Dynamic, InterfaceViscosity::Kinematic})
+        for (auto scheme : {ViscousScheme::Explicit, ViscousScheme::Implicit}) {
+            Settings s = block_settings(TurbulenceModel::Constant);
+            s.phases = PhaseSet::WaterAir;
+            s.fluid.interface_viscosity = iv;
+            s.time.viscous_scheme = scheme;
+            s.turbulence.eddy_viscosity = 1e-4;
+            Particles p;
+            for (int j = 0; j < kNz; ++j)
+                for (int i = 0; i < kNx; ++i) {
+                    const bool water = j < kNz / 2;
+                    p.add(water ? Kind::Water : Kind::Air, (i + 0.5) * kL0, (j + 0.5) * kL0,
+                          water ? 1000.0 : 1.2, water ? 1e-6 : 1.5e-5);
+                    p.u.back() = water ? 0.1 : 0.0;
+                }
+            auto momentum = [](const Particles& q, Kind k) {
+                double m = 0;
+                for (size_t i = 0; i < q.size(); ++i)
+                    if (q.kind[i] == k) m += q.rho[i] * q.u[i];
+                return m;
+            };
+            const double water0 = momentum(p, Kind::Water), air0 = momentum(p, Kind::Air);
+            auto sim = one_step(s, std::move(p));
+            const double lost = water0 - momentum(sim->particles(), Kind::Water);
+            const double gained = momentum(sim->particles(), Kind::Air) - air0;
+            const bool dynamic = iv == InterfaceViscosity::Dynamic;
+            INFO((dynamic ? "dynamic" : "kinematic")
+                 << (scheme == ViscousScheme::Explicit ? ", explicit" : ", implicit")
+                 << ": the water lost " << lost << ", the air gained " << gained);
+            REQUIRE(gained > 0);
+            CHECK(gained / lost == Approx(dynamic ? 1.0 : 1.2 / 1000.0).epsilon(1e-3));
+        }
+}
