@@ -73,8 +73,9 @@ void Simulation::Impl::eddy_viscosity() {
 
 // Step 1: viscosity and gravity. The Laplacian of the velocity uses the pairwise
 // viscosity nu_ij (docs/method.md section 6): the arithmetic mean of nu + nu_t within a
-// phase, the harmonic mean across a water-air pair; a wall neighbour (at rest) takes the
-// fluid particle's own value. Explicit (sub-stepped) or implicit (implicit_viscosity()).
+// phase, across a water-air pair the dynamic viscosities' harmonic mean over rho_i
+// (nu_pair()); a wall neighbour (at rest) takes the fluid particle's own value.
+// Explicit (sub-stepped) or implicit (implicit_viscosity()).
 void Simulation::Impl::predict(double dt) {
     const long n = static_cast<long>(P.size());
     const bool viscous = s.turbulence.model != TurbulenceModel::None;
