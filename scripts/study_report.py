@@ -3,6 +3,7 @@
 prints the tables of docs/study.md (Markdown). Standard library only.
 
   scripts/study_report.py [--out DIR] [--reuse] [--only paper|closures] [--set KEY=VALUE]
+                          [--closures none,constant,mixing-length]
 
 1. The study's Table 3 at its own resolution (preset dam-break-paper: l0 = 16 mm,
    re = 1.6 l0, water and air, to 4 s), once with the paper's fixed dt = 3 ms, once
@@ -16,7 +17,8 @@ prints the tables of docs/study.md (Markdown). Standard library only.
    each at C = 0.19, 0.2 and 0.21: how long each stays stable, the free-surface particle
    count over time (the study's Fig. 3), the front against Martin & Moyce and against the
    single-phase front of the same closure. --set (repeatable) adds a setting to every run
-   of part 2, both phases (a screen: use its own --out); docs/study.md's L/40 rows are
+   of part 2, both phases (a screen: use its own --out), and --closures runs some of the
+   three closures only; docs/study.md's L/40 rows are
    --only closures --set particle_spacing=0.00365 --set time.end=0.45 --set threads=1.
 Every cell of 1 is run at three nudged steps too: the stable duration is chaotic.
 """
@@ -108,7 +110,11 @@ def main():
                          "on dam-break-air) only")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="add a setting to every run of part 2 (two phases and one)")
+    ap.add_argument("--closures", default=",".join(CLOSURES),
+                    help="part 2's closures, a comma-separated subset (a screen of one)")
     args = ap.parse_args()
+    if not args.closures or any(c not in CLOSURES for c in args.closures.split(",")):
+        ap.error("--closures: a comma-separated subset of " + ",".join(CLOSURES))
     paper = paper_table()
     usual = ["mps.radius_number_density=3.1", "mps.radius_gradient=2.1",
              "mps.radius_laplacian=3.1"]
@@ -173,6 +179,7 @@ def main():
         still_water(args.out, args.reuse)
     if args.only == "paper":
         return 0
+    closures = args.closures.split(",")
     # The heading names what --set changed of the preset's size and span (a screen at L/40,
     # say: --set particle_spacing=0.00365 --set time.end=0.45).
     given = dict(kv.split("=", 1) for kv in args.set if "=" in kv)
@@ -182,7 +189,7 @@ def main():
     # Each closure at C = 0.19, 0.2 (the preset's) and 0.21.
     variants = ["0.19", "0.2", "0.21"]
     stats, results = {}, {}
-    for c in CLOSURES:
+    for c in closures:
         for cn in variants:
             d = os.path.join(args.out, "air-" + c + step_suffix(cn))
             if not (args.reuse and os.path.exists(os.path.join(d, "result.json"))):
@@ -195,21 +202,21 @@ def main():
                                check=True, stdout=subprocess.DEVNULL)
             stats[(c, cn)] = list(csv.DictReader(open(os.path.join(d, "stats.csv"))))
             results[(c, cn)] = json.load(open(os.path.join(d, "result.json")))
-    stable = {c: [cn for cn in variants if results[(c, cn)]["stable"]] for c in CLOSURES}
+    stable = {c: [cn for cn in variants if results[(c, cn)]["stable"]] for c in closures}
     print("Stable until (s):\n")
     print("| closure | " + " | ".join("C = " + cn for cn in variants) + " |")
     print("|---|" + "---|" * len(variants))
-    for c in CLOSURES:
+    for c in closures:
         print("| %s | %s |" % (c, " | ".join(
             ">1" if results[(c, cn)]["stable"] else "%.2f" % results[(c, cn)]["stable_until"]
             for cn in variants)))
     print("\nFree-surface water particles (the study's Fig. 3) at the first row at or after t, "
           "mean over the runs that stayed stable to 1 s:\n")
-    print("| t (s) | " + " | ".join("%s (%d runs)" % (c, len(stable[c])) for c in CLOSURES) + " |")
-    print("|---|" + "---|" * len(CLOSURES))
+    print("| t (s) | " + " | ".join("%s (%d runs)" % (c, len(stable[c])) for c in closures) + " |")
+    print("|---|" + "---|" * len(closures))
     for t in [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]:
         cells = []
-        for c in CLOSURES:
+        for c in closures:
             counts = []
             for cn in stable[c]:
                 rows = stats[(c, cn)]
@@ -223,7 +230,7 @@ def main():
           "before the surge reaches the far wall (C = %s):\n" % " / ".join(variants))
     print("| closure | rows compared | mean abs difference | largest difference |")
     print("|---|---|---|---|")
-    for c in CLOSURES:
+    for c in closures:
         counts, means, largest = [], [], []
         for cn in variants:
             d = os.path.join(args.out, "single-" + c + step_suffix(cn))
@@ -252,7 +259,7 @@ def main():
     print("\n| closure | C | stable until (s) | mean free-surface count | front mean abs error "
           "vs Martin & Moyce | steps | wall time (s) |")
     print("|---|---|---|---|---|---|---|")
-    for c in CLOSURES:
+    for c in closures:
         for cn in variants:
             r = results[(c, cn)]
             fe = r["front_error"]
