@@ -186,6 +186,7 @@ def main():
     size = ("l0 = %s m" % given["particle_spacing"] if "particle_spacing" in given else "L/20")
     print("### Closures on the two-phase dam break at %s (dam-break-air), to %s s\n" % (
         size, given.get("time.end", "1")))
+    span = ">" + given.get("time.end", "1")  # a run stable to its end
     # Each closure at C = 0.19, 0.2 (the preset's) and 0.21.
     variants = ["0.19", "0.2", "0.21"]
     stats, results = {}, {}
@@ -208,13 +209,15 @@ def main():
     print("|---|" + "---|" * len(variants))
     for c in closures:
         print("| %s | %s |" % (c, " | ".join(
-            ">1" if results[(c, cn)]["stable"] else "%.2f" % results[(c, cn)]["stable_until"]
+            span if results[(c, cn)]["stable"] else "%.2f" % results[(c, cn)]["stable_until"]
             for cn in variants)))
     print("\nFree-surface water particles (the study's Fig. 3) at the first row at or after t, "
-          "mean over the runs that stayed stable to 1 s:\n")
+          "mean over the runs that stayed stable to %s s:\n" % span[1:])
     print("| t (s) | " + " | ".join("%s (%d runs)" % (c, len(stable[c])) for c in closures) + " |")
     print("|---|" + "---|" * len(closures))
     for t in [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]:
+        if t > float(span[1:]) + 1e-9:
+            break  # beyond the runs' end
         cells = []
         for c in closures:
             counts = []
@@ -264,7 +267,7 @@ def main():
             r = results[(c, cn)]
             fe = r["front_error"]
             print("| %s | %s | %s | %.1f | %s | %d | %.1f |" % (
-                c, cn, ">1" if r["stable"] else "%.3g" % r["stable_until"],
+                c, cn, span if r["stable"] else "%.3g" % r["stable_until"],
                 r["mean_free_surface_count"], "-" if fe is None else "%.1f %%" % (100 * fe),
                 r["steps"], r["wall_time_s"]))
 
