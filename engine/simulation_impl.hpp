@@ -100,9 +100,10 @@ struct Simulation::Impl {
     bool extrapolated_surface() const {
         return s.mps.surface_pressure == SurfacePressure::Extrapolated;
     }
-    std::vector<std::uint8_t> outer_layer;  // the outermost surface layer (surface tension)
-    std::vector<double> rho_s;              // density smoothed across the interface
-    bool wall_fluid_density = false;        // mps.wall_density = "fluid" (init)
+    std::vector<std::uint8_t> outer_layer;    // the outermost surface layer (surface tension)
+    std::vector<double> rho_s;                // density smoothed across the interface
+    bool wall_fluid_density = false;          // mps.wall_density = "fluid" (init)
+    bool dynamic_interface_viscosity = true;  // fluid.interface_viscosity = "dynamic" (init)
     bool two_phase = false;
     bool harmonic = false;  // mps.interface = harmonic
     std::vector<std::uint8_t> dirichlet;
@@ -114,7 +115,9 @@ struct Simulation::Impl {
     // time.viscous_scheme = implicit: the viscous system, its rows and its solver.
     bool implicit_viscous = false;  // resolved from time.viscous_scheme in init()
     std::vector<int> viscous_row;
-    std::vector<double> vscale;  // sqrt(rho_i / rho_water): the implicit rows' symmetric scaling
+    // sqrt(rho_i / rho_water), the implicit rows' symmetric scaling; filled only in two
+    // phases with the dynamic interface viscosity (elsewhere every row's is 1).
+    std::vector<double> vscale;
     CsrMatrix Av;
     std::vector<double> bv, xv;
     std::vector<double> bw, xw;
@@ -201,7 +204,6 @@ struct Simulation::Impl {
         }
         return nui + nuj > 0 ? 2 * nui * nuj / (nui + nuj) : 0;
     }
-    bool dynamic_interface_viscosity = true;  // fluid.interface_viscosity (init)
     void collide(double dt);
     void number_density();
     void assemble(double dt);

@@ -148,13 +148,15 @@ bool Simulation::Impl::implicit_viscosity(double dt) {
     const int n = static_cast<int>(P.size());
     viscous_row.resize(n);
     int m = 0;
-    vscale.resize(n);
-    for (int i = 0; i < n; ++i) {
-        viscous_row[i] = is_fluid(P.kind[i]) && active[i] ? m++ : -1;
-        vscale[i] = P.kind[i] == Kind::Water || !dynamic_interface_viscosity
-                        ? 1.0
-                        : std::sqrt(P.rho[i] / s.fluid.water_density);
+    for (int i = 0; i < n; ++i) viscous_row[i] = is_fluid(P.kind[i]) && active[i] ? m++ : -1;
+    const bool scaled = two_phase && dynamic_interface_viscosity;
+    if (scaled) {
+        vscale.resize(n);
+        for (int i = 0; i < n; ++i)
+            vscale[i] =
+                P.kind[i] == Kind::Water ? 1.0 : std::sqrt(P.rho[i] / s.fluid.water_density);
     }
+    auto scale = [&](int i) { return scaled ? vscale[i] : 1.0; };
     const std::vector<int>& nb = grid.index();
     const double re2 = re_l * re_l;
     size_rows(viscous_row, m, Av, false);  // at r^n, before number_density()
@@ -180,7 +182,7 @@ bool Simulation::Impl::implicit_viscosity(double dt) {
             sum += a;
             if (viscous_row[j] >= 0) {
                 Av.col[slot] = viscous_row[j];
-                Av.val[slot] = P.kind[j] == P.kind[i] ? -a : -a * vscale[i] / vscale[j];
+                Av.val[slot] = scaled && P.kind[j] != P.kind[i] ? -a * vscale[i] / vscale[j] : -a;
                 ++slot;
             }
         }
@@ -193,8 +195,8 @@ bool Simulation::Impl::implicit_viscosity(double dt) {
     for (int i = 0; i < n; ++i) {
         const int row = viscous_row[i];
         if (row < 0) continue;
-        bv[row] = xv[row] = P.u[i] * vscale[i];
-        bw[row] = xw[row] = P.w[i] * vscale[i];
+        bv[row] = xv[row] = P.u[i] * scale(i);
+        bw[row] = xw[row] = P.w[i] * scale(i);
     }
     const SolveReport r = viscous_solver->solve(Av, {&bv, &bw}, {&xv, &xw});
     viscous_iterations += r.iterations;
@@ -202,8 +204,8 @@ bool Simulation::Impl::implicit_viscosity(double dt) {
     for (int i = 0; i < n; ++i) {
         const int row = viscous_row[i];
         if (row < 0) continue;
-        u_star[i] = xv[row] / vscale[i];
-        w_star[i] = xw[row] / vscale[i];
+        u_star[i] = xv[row] / scale(i);
+        w_star[i] = xw[row] / scale(i);
     }
     return true;
 }

@@ -113,7 +113,8 @@ def main():
     ap.add_argument("--closures", default=",".join(CLOSURES),
                     help="part 2's closures, a comma-separated subset (a screen of one)")
     args = ap.parse_args()
-    if not args.closures or any(c not in CLOSURES for c in args.closures.split(",")):
+    closures = args.closures.split(",")
+    if not args.closures or any(c not in CLOSURES for c in closures):
         ap.error("--closures: a comma-separated subset of " + ",".join(CLOSURES))
     paper = paper_table()
     usual = ["mps.radius_number_density=3.1", "mps.radius_gradient=2.1",
@@ -179,14 +180,13 @@ def main():
         still_water(args.out, args.reuse)
     if args.only == "paper":
         return 0
-    closures = args.closures.split(",")
     # The heading names what --set changed of the preset's size and span (a screen at L/40,
     # say: --set particle_spacing=0.00365 --set time.end=0.45).
     given = dict(kv.split("=", 1) for kv in args.set if "=" in kv)
     size = ("l0 = %s m" % given["particle_spacing"] if "particle_spacing" in given else "L/20")
-    print("### Closures on the two-phase dam break at %s (dam-break-air), to %s s\n" % (
-        size, given.get("time.end", "1")))
-    span = ">" + given.get("time.end", "1")  # a run stable to its end
+    end = given.get("time.end", "1")
+    print("### Closures on the two-phase dam break at %s (dam-break-air), to %s s\n" % (size, end))
+    span = ">" + end  # a run stable to its end
     # Each closure at C = 0.19, 0.2 (the preset's) and 0.21.
     variants = ["0.19", "0.2", "0.21"]
     stats, results = {}, {}
@@ -212,11 +212,11 @@ def main():
             span if results[(c, cn)]["stable"] else "%.2f" % results[(c, cn)]["stable_until"]
             for cn in variants)))
     print("\nFree-surface water particles (the study's Fig. 3) at the first row at or after t, "
-          "mean over the runs that stayed stable to %s s:\n" % span[1:])
+          "mean over the runs that stayed stable to %s s:\n" % end)
     print("| t (s) | " + " | ".join("%s (%d runs)" % (c, len(stable[c])) for c in closures) + " |")
     print("|---|" + "---|" * len(closures))
     for t in [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]:
-        if t > float(span[1:]) + 1e-9:
+        if t > float(end) + 1e-9:
             break  # beyond the runs' end
         cells = []
         for c in closures:
