@@ -45,6 +45,10 @@ enum class ViscousScheme { Auto, Explicit, Implicit };
 // side accelerated by it over its own density (equal and opposite forces), or the harmonic
 // mean of the kinematic ones on both sides (before session 19; docs/method.md section 6).
 enum class InterfaceViscosity { Dynamic, Kinematic };
+// The pressure force on a water particle from an air neighbour: the water's own gradient
+// term (before session 20), or the reaction to what the air's gradient takes from the
+// pair, so the pair's pressure forces are equal and opposite (docs/method.md section 8).
+enum class InterfaceForce { Gradient, Reaction };
 
 struct GeometrySettings {
     double column_width = 0.146;   // geometry.column_width: water column width L (m)
@@ -86,9 +90,10 @@ struct MpsSettings {
     double collision_distance = 0.5;      // mps.collision_distance: (l0)
     double restitution = 0.2;             // mps.restitution: collision coefficient
     bool clamp_negative_pressure = true;  // mps.clamp_negative_pressure
-    InterfaceModel interface = InterfaceModel::Smoothed;       // mps.interface
-    WallDensity wall_density = WallDensity::Fluid;             // mps.wall_density
-    PressureSource pressure_source = PressureSource::Density;  // mps.pressure_source
+    InterfaceModel interface = InterfaceModel::Smoothed;        // mps.interface
+    WallDensity wall_density = WallDensity::Fluid;              // mps.wall_density
+    InterfaceForce interface_force = InterfaceForce::Gradient;  // mps.interface_force
+    PressureSource pressure_source = PressureSource::Density;   // mps.pressure_source
     double density_weight = 0.01;  // mps.density_weight: gamma, the mixed source's density term
     GradientModel gradient = GradientModel::Standard;                       // mps.gradient
     LaplacianModel laplacian = LaplacianModel::Standard;                    // mps.laplacian

@@ -118,6 +118,7 @@ bool Simulation::Impl::init(std::vector<FieldError>* errors) {
     harmonic = s.mps.interface == InterfaceModel::Harmonic;
     wall_fluid_density = s.mps.wall_density == WallDensity::Fluid;
     dynamic_interface_viscosity = s.fluid.interface_viscosity == InterfaceViscosity::Dynamic;
+    interface_reaction = two_phase && s.mps.interface_force == InterfaceForce::Reaction;
     escape_ceiling = 3.0 * s.geometry.tank_height + 10 * l0;
     solver = make_pressure_solver(s.solver, threads);
     // time.viscous_scheme = auto: implicit under an eddy viscosity, whose explicit limit

@@ -88,6 +88,8 @@ struct Simulation::Impl {
     bool grid_stale = true;
 
     std::vector<double> u_star, w_star, u_tmp, w_tmp, ax, az;  // scratch
+    // The air's p_hat and gradient operator (A_xx, A_xz, A_zz) for the interface reaction.
+    std::vector<double> air_phat, air_op;
     std::vector<double> w_n;  // w(r_ij, re_n) at r*, per neighbour-list slot (number_density)
     std::vector<double> u_start, w_start;  // velocity at the step's start (the acceleration)
     double accel_max = 0;                  // largest |du/dt| of a fluid particle, last step
@@ -104,6 +106,7 @@ struct Simulation::Impl {
     std::vector<double> rho_s;                // density smoothed across the interface
     bool wall_fluid_density = false;          // mps.wall_density = "fluid" (init)
     bool dynamic_interface_viscosity = true;  // fluid.interface_viscosity = "dynamic" (init)
+    bool interface_reaction = false;  // two phases and mps.interface_force = "reaction" (init)
     bool two_phase = false;
     bool harmonic = false;  // mps.interface = harmonic
     std::vector<std::uint8_t> dirichlet;

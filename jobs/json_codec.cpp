@@ -184,6 +184,10 @@ constexpr std::array<Name<InterfaceViscosity>, 2> kInterfaceViscosities{{
     {InterfaceViscosity::Dynamic, "dynamic"},
     {InterfaceViscosity::Kinematic, "kinematic"},
 }};
+constexpr std::array<Name<InterfaceForce>, 2> kInterfaceForces{{
+    {InterfaceForce::Gradient, "gradient"},
+    {InterfaceForce::Reaction, "reaction"},
+}};
 constexpr std::array<Name<PressureSource>, 2> kPressureSources{{
     {PressureSource::Density, "density"},
     {PressureSource::Mixed, "mixed"},
@@ -232,6 +236,7 @@ static_assert(complete(kSolverKinds, SolverKind::JacobiSweeps));
 static_assert(complete(kInterfaceModels, InterfaceModel::Harmonic));
 static_assert(complete(kWallDensities, WallDensity::Fluid));
 static_assert(complete(kInterfaceViscosities, InterfaceViscosity::Kinematic));
+static_assert(complete(kInterfaceForces, InterfaceForce::Reaction));
 static_assert(complete(kPressureSources, PressureSource::Mixed));
 static_assert(complete(kGradientModels, GradientModel::Corrected));
 static_assert(complete(kLaplacianModels, LaplacianModel::HigherOrder));
@@ -531,6 +536,7 @@ const std::vector<Field>& fields() {
         number("mps.restitution", MEMBER(mps.restitution)),
         boolean("mps.clamp_negative_pressure", MEMBER(mps.clamp_negative_pressure)),
         enumeration("mps.interface", kInterfaceModels, MEMBER(mps.interface)),
+        enumeration("mps.interface_force", kInterfaceForces, MEMBER(mps.interface_force)),
         enumeration("mps.wall_density", kWallDensities, MEMBER(mps.wall_density)),
         enumeration("mps.pressure_source", kPressureSources, MEMBER(mps.pressure_source)),
         number("mps.density_weight", MEMBER(mps.density_weight)),

@@ -53,10 +53,11 @@ bool same_settings(const Settings& a, const Settings& b) {
            ma.compressibility == mb.compressibility &&
            ma.collision_distance == mb.collision_distance && ma.restitution == mb.restitution &&
            ma.clamp_negative_pressure == mb.clamp_negative_pressure &&
-           ma.interface == mb.interface && ma.pressure_source == mb.pressure_source &&
-           ma.density_weight == mb.density_weight && ma.gradient == mb.gradient &&
-           ma.laplacian == mb.laplacian && ma.surface_pressure == mb.surface_pressure &&
-           ma.wall_density == mb.wall_density && ma.anti_clustering == mb.anti_clustering &&
+           ma.interface == mb.interface && ma.interface_force == mb.interface_force &&
+           ma.pressure_source == mb.pressure_source && ma.density_weight == mb.density_weight &&
+           ma.gradient == mb.gradient && ma.laplacian == mb.laplacian &&
+           ma.surface_pressure == mb.surface_pressure && ma.wall_density == mb.wall_density &&
+           ma.anti_clustering == mb.anti_clustering &&
            ma.stabilization_distance == mb.stabilization_distance && ma.shifting == mb.shifting &&
            ma.shifting_coefficient == mb.shifting_coefficient && sa.kind == sb.kind &&
            sa.tolerance == sb.tolerance && sa.max_iterations == sb.max_iterations &&
@@ -422,6 +423,7 @@ TEST_CASE("every enumeration value reads and writes back", "[params]") {
         {"mps.interface", {"smoothed", "harmonic"}},
         {"mps.wall_density", {"water", "fluid"}},
         {"fluid.interface_viscosity", {"dynamic", "kinematic"}},
+        {"mps.interface_force", {"gradient", "reaction"}},
         {"mps.pressure_source", {"density", "mixed"}},
         {"mps.gradient", {"standard", "corrected"}},
         {"mps.laplacian", {"standard", "higher-order"}},
@@ -584,7 +586,7 @@ TEST_CASE("settings_to_json writes every key, nested, dt null when absent", "[pa
     CHECK(contains(text, "\"kernel\":\"KF1\""));
     CHECK(contains(text, "\"gauges\":[0.08,0.2,0.32,0.44]"));
     CHECK(text.rfind("{\"scenario\":\"dam-break\",\"particle_spacing\":0.0073,", 0) == 0);
-    CHECK(param_keys().size() == 60);
+    CHECK(param_keys().size() == 61);
 }
 
 TEST_CASE("mps-run --set overrides", "[params][cli]") {

@@ -528,3 +528,58 @@ TEST_CASE(
             CHECK(gained / lost == Approx(dynamic ? 1.0 : 1.2 / 1000.0).epsilon(1e-3));
         }
 }
+
+TEST_CASE(
+    "the interface reaction: the water takes the reaction to each air neighbour's pressure "
+    "force, so the pair's momentum is conserved",
+    "[two-phase]") {
+    // One water particle and three air particles around it, 1.3-1.7 l0 away and more than
+    // the gradient's 2.1 l0 from each other, so that every pressure pair in the correction
+    // is a water-air pair; no walls, gravity off, no viscous term, no shifting. No row is
+    // a free surface (threshold 0) and the pressure may go negative, so the solve loads
+    // every particle. One step: with mps.interface_force = "reaction" the water's change
+    // of momentum (rho u, rho w) is minus the air's, to round-off; with the water's own
+    // gradient term ("gradient") it is not. Measured: with the reaction the water's change
+    // (-0.4245, -0.0433) and the air's (+0.4245, +0.0433) sum to 0.0; with the gradient the
+    // water's is (-220.5, +2.87), 520 times the air's.
+    for (auto force : {InterfaceForce::Reaction, InterfaceForce::Gradient}) {
+        Settings s = block_settings(TurbulenceModel::None);
+        s.phases = PhaseSet::WaterAir;
+        s.mps.interface_force = force;
+        s.mps.surface_threshold = 0;
+        s.mps.clamp_negative_pressure = false;
+        s.mps.shifting = Shifting::None;
+        Particles p;
+        const double cx = 0.15, cz = 0.1;  // inside the block's geometry
+        p.add(Kind::Water, cx, cz, 1000.0, 1e-6);
+        for (auto [ax, az] : {std::pair{1.3, 0.0}, {-0.8, 1.4}, {-0.5, -1.6}})
+            p.add(Kind::Air, cx + ax * kL0, cz + az * kL0, 1.2, 1.5e-5);
+        p.u[0] = 0.05;
+        p.w[0] = 0.1;
+        auto momentum = [](const Particles& q) {
+            std::array<double, 4> m{0, 0, 0, 0};  // water x, z; air x, z
+            for (size_t i = 0; i < q.size(); ++i) {
+                const int k = q.kind[i] == Kind::Water ? 0 : 2;
+                m[k] += q.rho[i] * q.u[i];
+                m[k + 1] += q.rho[i] * q.w[i];
+            }
+            return m;
+        };
+        const auto before = momentum(p);
+        auto sim = one_step(s, std::move(p));
+        const auto after = momentum(sim->particles());
+        const double water_x = after[0] - before[0], water_z = after[1] - before[1];
+        const double air_x = after[2] - before[2], air_z = after[3] - before[3];
+        const double water = std::hypot(water_x, water_z);
+        const double left = std::hypot(water_x + air_x, water_z + air_z);
+        const bool reaction = force == InterfaceForce::Reaction;
+        INFO((reaction ? "reaction" : "gradient")
+             << ": the water's change " << water_x << ", " << water_z << ", the air's " << air_x
+             << ", " << air_z);
+        REQUIRE(std::hypot(air_x, air_z) > 0);
+        if (reaction)
+            CHECK(left < 1e-9 * water);
+        else
+            CHECK(left > 0.5 * water);
+    }
+}
