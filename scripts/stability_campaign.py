@@ -17,12 +17,8 @@ Run it alone on the machine if the wall times matter.
 """
 import argparse, csv, os, subprocess, sys, time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-# MPS_RUN in the environment names another binary (e.g. a copy, so that a rebuild
-# during a long campaign does not change the runs under way).
-MPS_RUN = os.environ.get("MPS_RUN", os.path.join(ROOT, "build", "bin", "mps-run"))
-KERNELS = ["KF1", "KF2", "KF3", "KF4", "KF5", "KF6"]
-CLOSURES = ["none", "constant", "mixing-length"]
+from study_common import KERNELS, MPS_RUN, ROOT, add_closures_argument, closures_of
+
 COURANT = ["0.19", "0.2", "0.21"]
 
 
@@ -34,12 +30,10 @@ def main():
     ap.add_argument("--jobs", default="2")
     ap.add_argument("--base", default="dam-break-air")
     ap.add_argument("--courant", default=",".join(COURANT))
-    ap.add_argument("--closures", default=",".join(CLOSURES))
+    add_closures_argument(ap)
     ap.add_argument("--set", action="append", default=[])
     a = ap.parse_args()
-    closures = a.closures.split(",")
-    if not closures or any(c not in CLOSURES for c in closures):
-        ap.error("--closures: a comma-separated subset of " + ",".join(CLOSURES))
+    closures = closures_of(ap, a.closures)
     study_csv = os.path.join(a.out, "study.csv")
     if not (a.reuse and os.path.exists(study_csv)):
         t0 = time.time()

@@ -21,16 +21,15 @@ prints the tables of docs/study.md (Markdown). Standard library only.
    three closures only; docs/study.md's L/40 rows are
    --only closures --set particle_spacing=0.00365 --set time.end=0.45 --set threads=1.
 Every cell of 1 is run at three nudged steps too: the stable duration is chaotic.
+MPS_RUN in the environment names another binary (a screen build, say).
 """
 import argparse, csv, json, os, subprocess, sys, time
 
 from validation_report import front_at, load_stats
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-MPS_RUN = os.path.join(ROOT, "build", "bin", "mps-run")
+from study_common import CLOSURES, KERNELS, MPS_RUN, ROOT, add_closures_argument, closures_of
+
 PAPER = os.path.join(ROOT, "web", "data", "paper_table3_stable_duration.csv")
-KERNELS = ["KF1", "KF2", "KF3", "KF4", "KF5", "KF6"]
-CLOSURES = ["none", "constant", "mixing-length"]
 
 
 def study(out, sets, vary, reuse):
@@ -110,12 +109,9 @@ def main():
                          "on dam-break-air) only")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="add a setting to every run of part 2 (two phases and one)")
-    ap.add_argument("--closures", default=",".join(CLOSURES),
-                    help="part 2's closures, a comma-separated subset (a screen of one)")
+    add_closures_argument(ap, help="part 2's closures, a comma-separated subset (a screen of one)")
     args = ap.parse_args()
-    closures = args.closures.split(",")
-    if not args.closures or any(c not in CLOSURES for c in closures):
-        ap.error("--closures: a comma-separated subset of " + ",".join(CLOSURES))
+    closures = closures_of(ap, args.closures)
     paper = paper_table()
     usual = ["mps.radius_number_density=3.1", "mps.radius_gradient=2.1",
              "mps.radius_laplacian=3.1"]
