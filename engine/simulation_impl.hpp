@@ -88,8 +88,9 @@ struct Simulation::Impl {
     bool grid_stale = true;
 
     std::vector<double> u_star, w_star, u_tmp, w_tmp, ax, az;  // scratch
-    // The air's p_hat and gradient operator (A_xx, A_xz, A_zz) for the interface reaction.
-    std::vector<double> air_phat, air_op;
+    // Each fluid particle's p_hat and gradient operator (A_xx, A_xz, A_zz) for the
+    // interface reaction (mps.interface_force = "reaction").
+    std::vector<double> phat, op;
     std::vector<double> w_n;  // w(r_ij, re_n) at r*, per neighbour-list slot (number_density)
     std::vector<double> u_start, w_start;  // velocity at the step's start (the acceleration)
     double accel_max = 0;                  // largest |du/dt| of a fluid particle, last step
@@ -188,6 +189,7 @@ struct Simulation::Impl {
     void surface_tension();
     void predict(double dt);
     bool implicit_viscosity(double dt);
+    void interface_reaction_terms(const Stencil& grad);
     // M's row starts for the rows row_of[i] >= 0 (pairs within re_l); at_number_density:
     // at the positions of the last number_density(), whose marks in w_n it may use.
     void size_rows(const std::vector<int>& row_of, int m, CsrMatrix& M,

@@ -538,38 +538,44 @@ void Simulation::Impl::correct(double dt) {
     const bool tension_on = tension();
     const bool extrapolated = extrapolated_surface();
     const bool corrected = s.mps.gradient == GradientModel::Corrected;
-    // Under tension a neighbour's pressure is seen across the water-air jump.
-    auto seen = [&](int i, int j) { return tension_on ? P.p[j] + jump_shift(i, j) : P.p[j]; };
-    // p_hat_i, the least pressure around i (on the outermost layer of a free surface under
-    // tension, i's own jump sigma k_i, see surface_tension()), and, where the corrective
-    // matrix is used (the return value), M_i, gathered in the same pass.
-    auto reference = [&](int i, double& pmin, std::array<double, 3>& m) {
+    if (interface_reaction) {
+        phat.resize(n);
+        op.resize(3 * n);
+    }
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        ax[i] = az[i] = 0;
+        if (!is_fluid(P.kind[i]) || !active[i]) continue;
+        // p_hat_i: the least pressure around i; on the outermost layer of a free surface
+        // under tension, i's own jump sigma k_i (see surface_tension()). Under tension a
+        // neighbour's pressure is seen across the water-air jump.
+        auto seen = [&](int j) { return tension_on ? P.p[j] + jump_shift(i, j) : P.p[j]; };
+        // The corrective matrix M_i, where it is used, is gathered in the same pass.
         const bool use_m =
             corrected && (!dirichlet[i] || (extrapolated && P.kind[i] == Kind::Water));
         const bool own_ref = tension_on && dirichlet[i] && outer_layer[i];
-        pmin = P.p[i];
-        m = {0, 0, 0};
+        double pmin = P.p[i];
+        std::array<double, 3> m{0, 0, 0};
         if (!own_ref || use_m)
             for_each_neighbour(
                 grad, i,
                 [&](int j, double dx, double dz, double r2) {
-                    if (!own_ref) pmin = std::min(pmin, seen(i, j));
+                    if (!own_ref) pmin = std::min(pmin, seen(j));
                     if (use_m) add_corrective(grad, dx, dz, r2, m);
                 },
                 solid_or_fluid);
-        return use_m;
-    };
-    if (interface_reaction) {
-        // Each air particle's p_hat and gradient operator A (d / n0 or M^-1, as
-        // {A_xx, A_xz, A_zz}), for the reaction its water neighbours take.
-        air_phat.resize(n);
-        air_op.resize(3 * n);
-#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
-        for (long i = 0; i < n; ++i) {
-            if (P.kind[i] != Kind::Air || !active[i]) continue;
-            std::array<double, 3> m;
-            const bool use_m = reference(static_cast<int>(i), air_phat[i], m);
-            std::array<double, 2> cx{1, 0}, cz{0, 1};  // A's columns
+        std::array<double, 2> g = gradient_sums(
+            grad, i, pmin, seen, [&](int j, double f) { return over_rho_gradient(i, j, f); },
+            solid_or_fluid);
+        if (use_m)
+            apply_corrective(m, coef, kMinCorrectiveDet, g);
+        else
+            g = {coef * g[0], coef * g[1]};
+        ax[i] = -g[0];
+        az[i] = -g[1];
+        if (interface_reaction) {
+            phat[i] = pmin;
+            std::array<double, 2> cx{1, 0}, cz{0, 1};  // the operator's columns
             if (use_m) {
                 apply_corrective(m, coef, kMinCorrectiveDet, cx);
                 apply_corrective(m, coef, kMinCorrectiveDet, cz);
@@ -577,46 +583,12 @@ void Simulation::Impl::correct(double dt) {
                 cx = {coef, 0};
                 cz = {0, coef};
             }
-            air_op[3 * i] = cx[0];
-            air_op[3 * i + 1] = cx[1];
-            air_op[3 * i + 2] = cz[1];
+            op[3 * i] = cx[0];
+            op[3 * i + 1] = cx[1];
+            op[3 * i + 2] = cz[1];
         }
     }
-#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
-    for (long i = 0; i < n; ++i) {
-        ax[i] = az[i] = 0;
-        if (!is_fluid(P.kind[i]) || !active[i]) continue;
-        double pmin;
-        std::array<double, 3> m;
-        const bool use_m = reference(static_cast<int>(i), pmin, m);
-        const bool react = interface_reaction && P.kind[i] == Kind::Water;
-        auto own = [&](int j) { return solid_or_fluid(j) && !(react && P.kind[j] == Kind::Air); };
-        std::array<double, 2> g = gradient_sums(
-            grad, i, pmin, [&](int j) { return seen(i, j); },
-            [&](int j, double f) { return over_rho_gradient(i, j, f); }, own);
-        if (use_m)
-            apply_corrective(m, coef, kMinCorrectiveDet, g);
-        else
-            g = {coef * g[0], coef * g[1]};
-        ax[i] = -g[0];
-        az[i] = -g[1];
-        if (!react) continue;
-        // The reaction to each air neighbour's term from i (the header above).
-        for_each_neighbour(
-            grad, i,
-            [&](int j, double dx, double dz, double r2) {
-                if (r2 <= 0) return;
-                const double wij = grad.kernel.weight(std::sqrt(r2), grad.re);
-                const double f =
-                    (P.rho[j] / P.rho[i]) *
-                    over_rho_gradient(j, static_cast<int>(i),
-                                      (seen(j, static_cast<int>(i)) - air_phat[j]) / r2 * wij);
-                const double* a = &air_op[3 * j];
-                ax[i] -= f * (a[0] * dx + a[1] * dz);  // r_i - r_j = -(dx, dz)
-                az[i] -= f * (a[1] * dx + a[2] * dz);
-            },
-            [&](int j) { return P.kind[j] == Kind::Air && active[j] != 0; });
-    }
+    if (interface_reaction) interface_reaction_terms(grad);
     double amax2 = 0;
 #pragma omp parallel for schedule(dynamic, 256) reduction(max : amax2) num_threads(threads)
     for (long i = 0; i < n; ++i) {
@@ -629,6 +601,42 @@ void Simulation::Impl::correct(double dt) {
         amax2 = std::max(amax2, du * du + dw * dw);
     }
     accel_max = std::sqrt(amax2) / dt;  // the step's whole change: gravity, viscosity, pressure
+}
+
+// mps.interface_force = "reaction" (the header of correct()): for each water particle i,
+// its gradient terms from air neighbours taken out of a_i again (with i's own p_hat and
+// operator A_i, as correct() applied them) and the reactions to the air's terms put in.
+void Simulation::Impl::interface_reaction_terms(const Stencil& grad) {
+    const long n = static_cast<long>(P.size());
+    const bool tension_on = tension();
+    auto seen = [&](int i, int j) { return tension_on ? P.p[j] + jump_shift(i, j) : P.p[j]; };
+    auto air = [&](int j) { return P.kind[j] == Kind::Air && active[j] != 0; };
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
+    for (long i = 0; i < n; ++i) {
+        if (P.kind[i] != Kind::Water || !active[i]) continue;
+        const int wi = static_cast<int>(i);
+        double own_x = 0, own_z = 0, rx = 0, rz = 0;
+        for_each_neighbour(
+            grad, wi,
+            [&](int j, double dx, double dz, double r2) {
+                if (r2 <= 0) return;
+                const double wr = grad.kernel.weight(std::sqrt(r2), grad.re) / r2;
+                // i's own term from j, as correct() summed it
+                const double f_own = over_rho_gradient(wi, j, (seen(wi, j) - phat[i]) * wr);
+                own_x += f_own * dx;
+                own_z += f_own * dz;
+                // the reaction to j's term from i: (rho_j / rho_i) A_j f_ji (r_i - r_j)
+                const double f =
+                    (P.rho[j] / P.rho[i]) * over_rho_gradient(j, wi, (seen(j, wi) - phat[j]) * wr);
+                const double* a = &op[3 * j];
+                rx -= f * (a[0] * dx + a[1] * dz);
+                rz -= f * (a[1] * dx + a[2] * dz);
+            },
+            air);
+        const double* a = &op[3 * i];
+        ax[i] += a[0] * own_x + a[1] * own_z + rx;
+        az[i] += a[1] * own_x + a[2] * own_z + rz;
+    }
 }
 
 // The walls' planes (x = 0 and x = tank_length below the walls' top, z = 0) bound the
